@@ -28,6 +28,7 @@ from typing import Callable
 import numpy as np
 
 from vpf_data.geometry import bearing, heading_vector, wrap_to_pi
+from vpf_data.metrics import cross_track_distances
 from vpf_data.paths import Path
 
 
@@ -134,8 +135,6 @@ def fly(path: Path, policy: Callable[[Drone, WaypointTracker], float], config: F
     `lost_distance`: end when the cross-track distance exceeds it (None: never).
     `on_step(t, drone, tracker, yaw_cmd, label)` is called after each decision, before the move.
     """
-    from vpf_data.paths import cross_track_to_polyline
-
     drone = drone or Drone.at_start(path, config)
     tracker = WaypointTracker(path.waypoints, config.capture_radius)
     tracker.update(drone.pos)
@@ -147,7 +146,7 @@ def fly(path: Path, policy: Callable[[Drone, WaypointTracker], float], config: F
         if tracker.done:
             reason = "completed"
             break
-        if lost_distance is not None and cross_track_to_polyline(drone.pos, path.waypoints) > lost_distance:
+        if lost_distance is not None and cross_track_distances(drone.pos[None], path.waypoints)[0] > lost_distance:
             reason = "lost"
             break
         label = true_yaw(drone.pos, drone.yaw, path.waypoints[tracker.index])
@@ -194,13 +193,14 @@ class AugmentedCopy:
     labels: np.ndarray  # (T,) float32 true yaw at each jittered pose
 
 
-def augmented_copy(path: Path, seed: int, jitter: JitterConfig = JitterConfig(),
+def augmented_copy(path: Path, seed, jitter: JitterConfig = JitterConfig(),
                    config: FlightConfig = FlightConfig(), walk: Flight | None = None) -> AugmentedCopy:
     """One augmented ("jittered") copy of the optimal path (paper Sec. 3.3).
 
     Each pose of the optimal walk is perturbed in x, y and heading; its target is the walk's
     target advanced by the tracking rule for the perturbed position, and its label the true yaw
-    from the perturbed pose. Deterministic for (path, seed, jitter, config).
+    from the perturbed pose. Deterministic for (path, seed, jitter, config); `seed` is anything
+    numpy's default_rng accepts (an int or a list of ints).
     """
     walk = walk if walk is not None else expert_walk(path, config)
     rng = np.random.default_rng(seed)

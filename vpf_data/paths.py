@@ -305,11 +305,3 @@ def validate_in_scene(path: Path, scene, margin: float = 2.0) -> None:
                 f"{path.source}: segment from waypoint {i} ({a[0]:.2f}, {a[1]:.2f}) to waypoint {i + 1} "
                 f"({b[0]:.2f}, {b[1]:.2f}) passes through {hit} in scene {scene.name!r}"
             )
-
-
-def cross_track_to_polyline(p, waypoints: np.ndarray) -> float:
-    """Distance from p to the desired path: the closer of the two segments that meet at the
-    waypoint nearest to p (the paper's 'two closest waypoints')."""
-    j = int(np.argmin(np.linalg.norm(waypoints - np.asarray(p), axis=1)))
-    segs = [(j - 1, j), (j, j + 1)]
-    return min(point_segment_distance(p, waypoints[a], waypoints[b]) for a, b in segs if a >= 0 and b < len(waypoints))

@@ -21,7 +21,7 @@ from vpf_data.scenes.base import Obstacle, Scene
 class BlocksScene(Scene):
     name = "blocks"
     cube = 2.0  # cube edge, metres
-    n_groups = 140
+    n_groups = 220
     corridor = 4.0  # metres kept free either side of each reference path
 
     def __init__(self, seed: int = 0):
@@ -40,7 +40,15 @@ class BlocksScene(Scene):
             hx, hy = nx * self.cube / 2, ny * self.cube / 2
             # Half the groups are drawn near the paths, where the camera sees them best.
             xmin, xmax, ymin, ymax = self.bounds
-            c = rng.uniform([xmin + hx, ymin + hy], [xmax - hx, ymax - hy])
+            if corridors and rng.uniform() < 0.5:
+                wp = corridors[int(rng.integers(len(corridors)))]
+                i = int(rng.integers(len(wp) - 1))
+                along = wp[i] + rng.uniform() * (wp[i + 1] - wp[i])
+                c = along + rng.uniform(-18.0, 18.0, size=2)
+                if not (xmin + hx <= c[0] <= xmax - hx and ymin + hy <= c[1] <= ymax - hy):
+                    continue
+            else:
+                c = rng.uniform([xmin + hx, ymin + hy], [xmax - hx, ymax - hy])
             candidate = Obstacle(f"group{len(self.groups):03d}", "box", (float(c[0]), float(c[1])), (hx, hy), nz * self.cube)
             corners = np.array([c + [sx * hx, sy * hy] for sx in (-1, 0, 1) for sy in (-1, 0, 1)])
             if corridors and self.distance_to_polyline_keepout(corners, corridors).min() < self.corridor + min(hx, hy):
