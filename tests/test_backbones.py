@@ -171,7 +171,7 @@ def test_local_state_dict_files(tmp_path: Path):
 
 def test_vgg16_imagenet_offline_raises_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("TORCH_HOME", str(tmp_path))  # empty cache: no vgg16-397923af.pth
-    monkeypatch.setattr(torch.hub, "_hub_dir", None)
+    monkeypatch.setattr(torch.hub, "_hub_dir", None, raising=False)  # no set_dir override
 
     def no_network(*args, **kwargs):
         raise OSError(101, "Network is unreachable")

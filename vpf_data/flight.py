@@ -72,7 +72,7 @@ class WaypointTracker:
 
 def true_yaw(pos, heading: float, target_xy) -> float:
     """The label: how far to turn so the heading points at the target waypoint."""
-    return float(wrap_to_pi(bearing(pos, target_xy) - heading))
+    return float(wrap_to_pi(bearing(pos, target_xy) - float(heading)))  # float(): a float32 heading would make this float32 maths
 
 
 @dataclass
@@ -125,6 +125,7 @@ class Flight:
     labels: np.ndarray  # (T,) true yaw at each pose
     end_reason: str  # "completed" | "budget" | "lost"
     final_state: np.ndarray  # pose after the last step
+    reached_index: int  # tracker's target index at the end (== number of waypoints when completed)
 
 
 def fly(path: Path, policy: Callable[[Drone, WaypointTracker], float], config: FlightConfig = FlightConfig(),
@@ -162,7 +163,7 @@ def fly(path: Path, policy: Callable[[Drone, WaypointTracker], float], config: F
         if tracker.done:
             reason = "completed"
     return Flight(np.array(states, dtype=np.float32).reshape(-1, 4), np.array(targets, dtype=np.int64),
-                  np.array(labels, dtype=np.float32), reason, drone.state)
+                  np.array(labels, dtype=np.float32), reason, drone.state, tracker.index)
 
 
 def default_step_budget(path: Path, config: FlightConfig = FlightConfig(), factor: float = 3.0) -> int:
@@ -211,6 +212,9 @@ def augmented_copy(path: Path, seed, jitter: JitterConfig = JitterConfig(),
     states = walk.states.astype(np.float64).copy()
     states[:, :2] += dxy
     states[:, 3] = wrap_to_pi(states[:, 3] + dyaw)
+    # Poses are stored as float32: round them first, so each target and label is exactly the one
+    # recomputed from the stored pose (true_yaw(state[:2], state[3], waypoints[target])).
+    states = states.astype(np.float32).astype(np.float64)
     # The final pose may be jittered past the last waypoint; it then has no target. Those poses
     # are dropped (passing the final waypoint ends the path).
     keep, targets, labels = [], [], []

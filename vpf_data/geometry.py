@@ -16,6 +16,9 @@ import numpy as np
 def wrap_to_pi(angle):
     """Wrap an angle (scalar or array) to [-pi, pi)."""
     wrapped = (np.asarray(angle, dtype=np.float64) + math.pi) % (2.0 * math.pi) - math.pi
+    # Just below -pi, (angle + pi) is a tiny negative number whose modulo rounds up to 2*pi:
+    # fold that pi back to -pi so the result is always in [-pi, pi).
+    wrapped = np.where(wrapped >= math.pi, wrapped - 2.0 * math.pi, wrapped)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 

@@ -1,8 +1,9 @@
-"""Image backbones for the VPF policy: ``net, channels = build_backbone("efficientnet_lite0", "imagenet")``.
+"""``net, channels = build_backbone("efficientnet_lite0", "imagenet"); fmap = net(images)``
 
-Every backbone built here maps an ImageNet-normalised float batch ``(B, 3, H, W)``
-(``(rgb01 - IMAGENET_MEAN) / IMAGENET_STD``) to a convolutional feature map
-``(B, C, h, w)``: no pooling, no classifier. ``feature_shape(name, H, W)`` gives
+Image backbones for the VPF policy. Every backbone built here maps an
+ImageNet-normalised float batch ``(B, 3, H, W)`` (``(rgb01 - IMAGENET_MEAN) /
+IMAGENET_STD``) to a convolutional feature map ``(B, C, h, w)``: no pooling, no
+classifier. ``feature_shape(name, H, W)`` gives
 ``(C, h, w)`` without computing anything.
 
 Backbones (``BACKBONES``):
@@ -102,8 +103,9 @@ class _TFSameConv2d(nn.Conv2d):
     For stride 1 (odd kernels) that is the symmetric k // 2, done by nn.Conv2d itself.
     For stride 2 on an even input TF pads one pixel more at the bottom/right than at
     the top/left, so the sampling grid differs from PyTorch's symmetric padding by one
-    pixel. The weights were trained with TF's grid; on a natural image the TF grid
-    gives clearly more confident, more correct ImageNet predictions, so pad the TF way.
+    pixel. The weights were trained in TF with this grid, and it matters: on a real
+    photo the true class's probability roughly halves with symmetric padding (and drops
+    out of the top 5 for the test image in tests/test_backbones.py).
     """
 
     def __init__(self, cin: int, cout: int, kernel: int, stride: int = 1, groups: int = 1) -> None:
@@ -434,4 +436,5 @@ def _load_strict(model: nn.Module, state: Mapping[str, torch.Tensor], source: ob
     try:
         model.load_state_dict(state, strict=True)
     except RuntimeError as e:  # missing / unexpected keys or shape mismatches
-        raise BackboneWeightsError(f"weights from {source} do not fit {type(model).__name__}: {e}") from e
+        raise BackboneWeightsError(
+            f"weights from {source} do not fit {type(model).__name__}: {e}") from e
