@@ -20,7 +20,7 @@ def _normalise(rgb01: torch.Tensor) -> torch.Tensor:
     return (rgb01 - MEAN) / STD
 
 
-def _synthetic_images(size: int = 224) -> torch.Tensor:
+def _synthetic_images(size: int = 128) -> torch.Tensor:
     """Six deterministic structured RGB images in [0, 1]: gradients, checkerboard, rings..."""
     yy, xx = torch.meshgrid(torch.linspace(0, 1, size), torch.linspace(0, 1, size), indexing="ij")
     r = ((xx - 0.5) ** 2 + (yy - 0.5) ** 2).sqrt()
@@ -85,8 +85,8 @@ def _trained_like(model: torch.nn.Module) -> tuple[float, float]:
 def test_pretrained_behaves_trained_random_does_not(lite0_classifier):
     # A trained classifier is confident on some structured images (entropy far below
     # log(1000) = 6.9) and its logits depend on the image. A random network collapses:
-    # near-uniform, nearly image-independent logits (cosine ~0.99). Measured: trained
-    # min entropy 0.65 / cosine 0.38; random seeds 0-5 min entropy >= 5.7 / cosine >= 0.98.
+    # near-uniform, nearly image-independent logits. Measured at 128 px: trained min
+    # entropy 0.35 / cosine 0.26; random seeds 0-5 min entropy >= 5.8 / cosine >= 0.97.
     min_entropy, cos = _trained_like(lite0_classifier)
     assert min_entropy < 3.0 and cos < 0.8, (min_entropy, cos)
     for seed in (0, 1):
@@ -134,8 +134,8 @@ def test_feature_shapes(name, channels, h, w):
     net, out_channels = B.build_backbone(name, "none" if name == "vgg16" else None)
     assert out_channels == channels == B.BACKBONES[name].out_channels
     with torch.no_grad():
-        out = net.eval()(torch.zeros(2, 3, 144, 256))
-    assert out.shape == (2, channels, h, w)
+        out = net.eval()(torch.zeros(1, 3, 144, 256))
+    assert out.shape == (1, channels, h, w)
 
 
 def test_random_init_is_seeded_and_leaves_global_rng_alone():

@@ -113,12 +113,13 @@ class VPFPathEnv(gym.Env):
     # ---------------------------------------------------------------- helpers
     def _pose_space(self) -> spaces.Box:
         """[x, y, z, yaw] bounds: the path's box widened by how far a pose can stray before the
-        episode ends (lost_distance, one more step, the start jitter), fixed altitude, yaw in [-pi, pi]."""
+        episode ends (lost_distance, one more step, the start jitter), z around the fixed altitude, yaw in [-pi, pi]."""
         margin = self.lost_distance + self.flight.step + self.start_jitter[0] + 1.0
         lo, hi = self.path.waypoints.min(axis=0) - margin, self.path.waypoints.max(axis=0) + margin
-        alt = self.path.altitude
-        return spaces.Box(np.array([lo[0], lo[1], alt, -math.pi], dtype=np.float32),
-                          np.array([hi[0], hi[1], alt, math.pi], dtype=np.float32), dtype=np.float32)
+        alt = self.path.altitude  # fixed; the z bounds are loose only so that low < high
+        dz = abs(alt) + 1.0
+        return spaces.Box(np.array([lo[0], lo[1], alt - dz, -math.pi], dtype=np.float32),
+                          np.array([hi[0], hi[1], alt + dz, math.pi], dtype=np.float32), dtype=np.float32)
 
     @property
     def camera(self):

@@ -121,4 +121,7 @@ class VPFPolicy(PreTrainedPolicy):
         return self.head(feats * self.feature_scale)[:, 0]
 
     def predict_yaw(self, images: Tensor) -> Tensor:
+        if tuple(images.shape[1:]) != self.config.image_shape:
+            raise ValueError(f"this vpf checkpoint expects images of shape {self.config.image_shape} (C, H, W), got "
+                             f"{tuple(images.shape[1:])}: use the camera preset it was trained with")
         return self.head_from_features(self.features(images))

@@ -104,9 +104,10 @@ class _Mesh:
         self.faces.append(np.asarray(f, dtype=np.int64) + self.n)
         self.n += len(v)
 
-    def ring_solid(self, rings, top=None, bottom=None):
-        """Rings of (n, 3) points, bottom to top, joined by quads; optional apex/bottom points
-        close the ends (else flat caps through the ring centres)."""
+    def ring_solid(self, rings, top=None, bottom=None, caps=True):
+        """Rings of (n, 3) points, bottom to top, joined by quads; the ends are closed by the
+        `top`/`bottom` points (cones, domes) or flat caps through the ring centres, or left
+        open with caps=False (trunks: their ends are hidden in the ground and the crown)."""
         n = len(rings[0])
         v = list(np.concatenate(rings))
         f = []
@@ -115,13 +116,14 @@ class _Mesh:
             b, t = k * n, (k + 1) * n
             for i in range(n):
                 f += [(b + i, b + nxt(i), t + nxt(i)), (b + i, t + nxt(i), t + i)]
-        last = (len(rings) - 1) * n
-        v.append(top if top is not None else rings[-1].mean(axis=0))
-        for i in range(n):
-            f.append((last + i, last + nxt(i), len(v) - 1))
-        v.append(bottom if bottom is not None else rings[0].mean(axis=0))
-        for i in range(n):
-            f.append((len(v) - 1, nxt(i), i))
+        if caps:
+            last = (len(rings) - 1) * n
+            v.append(top if top is not None else rings[-1].mean(axis=0))
+            for i in range(n):
+                f.append((last + i, last + nxt(i), len(v) - 1))
+            v.append(bottom if bottom is not None else rings[0].mean(axis=0))
+            for i in range(n):
+                f.append((len(v) - 1, nxt(i), i))
         self.add(np.array(v), f)
 
     def xml(self, name: str, origin) -> str:
@@ -132,6 +134,18 @@ class _Mesh:
         return f'    <mesh name="{name}" vertex="{vs}" face="{fs}"/>'
 
 
+def _upsample(a: np.ndarray, f: int) -> np.ndarray:
+    """Bilinear upsampling of an (m, m) or (m, m, c) array by an integer factor, texel centres
+    aligned (Pillow's float images: ~10x faster than numpy here), as float32."""
+    from PIL import Image
+
+    a = np.asarray(a, dtype=np.float32)
+    if a.ndim == 3:
+        return np.stack([_upsample(a[..., k], f) for k in range(a.shape[2])], axis=2)
+    size = (a.shape[1] * f, a.shape[0] * f)
+    return np.asarray(Image.fromarray(a, mode="F").resize(size, Image.BILINEAR))
+
+
 def _ring(cx, cy, z, r, n, phase, jitter=None):
     a = phase + np.arange(n) * (2.0 * math.pi / n)
     rr = r if jitter is None else r * jitter
@@ -140,8 +154,11 @@ def _ring(cx, cy, z, r, n, phase, jitter=None):
 
 class MountainsScene(Scene):
     name = "mountains"
-    grid = 257  # height-field samples per side: 520 m / 256 cells = 2.03 m cells
-    tex_size = 2048  # terrain texture side: 0.25 m texels
+    # Height-field samples per side: 520 m / 128 cells = 4.06 m cells. llvmpipe's frame time
+    # grows with the hfield's triangle count (every cell is drawn, in view or not): 257 samples
+    # cost ~3x the frame time of 129, and 4 m cells carry the meadows' swells and the lake banks.
+    grid = 129
+    tex_size = 2048  # terrain texture side: 0.25 m texels (smooth fields computed at 1 m, upsampled)
     corridor = 4.0  # metres kept free of trees and rocks either side of each reference path
     meadow_max = 1.1  # the flight area's rolling ground stays below this (paths fly at 2.5 m)
     n_lakes = 4
@@ -169,6 +186,10 @@ class MountainsScene(Scene):
         self._mountain_noise = _Perlin(rng)
         self._detail_noise = _Perlin(rng)
         self._corridors = [p.waypoints for p in reference_paths_for_scene(self.name)]
+        if self._corridors:
+            a = np.concatenate([wp[:-1] for wp in self._corridors])
+            ab = np.concatenate([np.diff(wp, axis=0) for wp in self._corridors])
+            self._segments = (a, ab, np.maximum((ab * ab).sum(axis=1), 1e-12))
 
         self.lakes = self._place_lakes(rng)  # (cx, cy, radius, harmonics (3, 2), level)
         xmin, xmax, ymin, ymax = self.bounds
@@ -200,9 +221,10 @@ class MountainsScene(Scene):
 
     def _mountains(self, x, y):
         w = self._mountain_weight(x, y)
-        ridges = self._mountain_noise.ridged(x, y, 120.0, 7)
-        massif = 0.7 + 0.45 * self._mountain_noise.fbm(x + 500.0, y, 300.0, 2)  # taller in some directions
-        return w ** 1.6 * (18.0 + 95.0 * massif * ridges ** 1.4)
+        # Five octaves: the finest (7.5 m) still spans two hfield cells; the texture adds the rest.
+        ridges = self._mountain_noise.ridged(x, y, 120.0, 5)
+        massif = 0.75 + 0.4 * self._mountain_noise.fbm(x + 500.0, y, 300.0, 2)  # taller in some directions
+        return w ** 1.6 * (22.0 + 120.0 * massif * ridges ** 1.3)
 
     def _lake_shape(self, lake, x, y):
         """Distance to the lake's centre over its (wobbly) shoreline radius: < 1 on the ice."""
@@ -238,10 +260,14 @@ class MountainsScene(Scene):
         return self._interp(self._heights, x, y)
 
     def _path_distance(self, pts):
+        """Distance from each point to the nearest reference path of this scene (all segments at
+        once: placement asks this for thousands of single candidate points)."""
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
         if not self._corridors:
             return np.full(len(pts), np.inf)
-        return self.distance_to_polyline_keepout(pts, self._corridors)
+        a, ab, denom = self._segments
+        t = np.clip(np.einsum("nsk,sk->ns", pts[:, None, :] - a, ab) / denom, 0.0, 1.0)
+        return np.linalg.norm(pts[:, None, :] - (a + t[..., None] * ab), axis=2).min(axis=1)
 
     # ------------------------------------------------------------ placement
     def _place_lakes(self, rng):
@@ -348,62 +374,76 @@ class MountainsScene(Scene):
     def _texture(self, rng) -> bytes:
         from PIL import Image
 
-        n = self.tex_size
+        n, f = self.tex_size, 4  # fine texture side, coarse-to-fine factor
         xmin, xmax, ymin, ymax = self.bounds
-        # Texel centres; image row 0 is +y (MuJoCo puts the image's top at the hfield's +y edge).
-        xs = xmin + (np.arange(n) + 0.5) * (xmax - xmin) / n
-        ys = ymax - (np.arange(n) + 0.5) * (ymax - ymin) / n
-        x, y = np.meshgrid(xs, ys)
+        step = (xmax - xmin) / n
+
+        def texel_centres(m):
+            # Image row 0 is +y: MuJoCo puts a 2-D texture's top at the hfield's +y edge.
+            xs = xmin + (np.arange(m) + 0.5) * (xmax - xmin) / m
+            ys = ymax - (np.arange(m) + 0.5) * (ymax - ymin) / m
+            return np.meshgrid(xs, ys)
+
+        # Smooth fields (materials, snow line, patches) at 1 m, then upsampled: evaluating the
+        # noise at every one of the 4 M texels would take ~20 s.
+        x, y = texel_centres(n // f)
         h = self._interp(self._heights, x, y)
         slope = self._interp(self._slopes, x, y)
         dn = self._detail_noise
-        patches = dn.fbm(x, y, 40.0, 3)  # meadow patches: lush, dry and dark grass
-        grain = dn.noise(x / 3.0, y / 3.0) * 0.6 + dn.noise(x / 0.9 + 50, y / 0.9) * 0.4
-
-        col = self.GRASS + (self.GRASS_DRY - self.GRASS) * _smoothstep(0.05, 0.55, patches)[..., None]
-        col = col + (self.GRASS_DARK - col) * _smoothstep(-0.2, -0.55, patches)[..., None]
-        # Dark forest on the lower mountain flanks (cheap: painted, not modelled).
-        forest = _smoothstep(0.1, 0.3, dn.fbm(x + 300, y, 30.0, 3)) * _smoothstep(3.0, 6.0, h) * (1 - _smoothstep(28.0, 38.0, h))
-        forest = forest * (1 - _smoothstep(0.6, 0.9, slope))
+        mottle = dn.noise(x / 6.0, y / 6.0)
+        patches = dn.fbm(x, y, 45.0, 3) + 0.25 * mottle  # meadow patches: lush, dry and dark grass
+        col = self.GRASS + (self.GRASS_DRY - self.GRASS) * _smoothstep(0.1, 0.55, patches)[..., None]
+        col = col + (self.GRASS_DARK - col) * _smoothstep(-0.15, -0.5, patches)[..., None]
+        # Dark forest on the lower mountain flanks (painted, not modelled: it is always far away).
+        forest = _smoothstep(0.05, 0.25, dn.fbm(x + 300, y, 35.0, 3) + 0.15 * mottle)
+        forest = forest * _smoothstep(4.0, 8.0, h) * (1 - _smoothstep(26.0, 36.0, h)) * (1 - _smoothstep(0.5, 0.8, slope))
         col = col + (self.FOREST - col) * forest[..., None]
-        # Rock on steep slopes and, patchily, high up.
-        rock_t = _smoothstep(0.55, 0.9, slope + 0.25 * grain + 0.2 * _smoothstep(20.0, 60.0, h))
-        rock = self.ROCK + (self.ROCK_DARK - self.ROCK) * _smoothstep(-0.3, 0.5, grain + 0.5 * dn.noise(x / 8, y / 8))[..., None]
+        # Rock on steep slopes and, more and more, high up; two greys in bands and blotches.
+        rock_t = _smoothstep(0.45, 0.75, slope + 0.15 * mottle + 0.25 * _smoothstep(15.0, 60.0, h))
+        rock_tone = _smoothstep(-0.4, 0.4, dn.noise(x / 10.0 + 77, y / 3.0) + 0.5 * mottle)
+        rock = self.ROCK + (self.ROCK_DARK - self.ROCK) * rock_tone[..., None]
         col = col + (rock - col) * rock_t[..., None]
         # Snow above a ragged snow line, sliding off the steepest faces.
-        snowline = 48.0 + 10.0 * dn.fbm(x - 700, y, 60.0, 3)
-        snow = _smoothstep(-3.0, 3.0, h - snowline) * (1 - _smoothstep(1.1, 1.6, slope + 0.2 * grain))
+        snowline = 42.0 + 12.0 * dn.fbm(x - 700, y, 70.0, 3)
+        snow = _smoothstep(-3.0, 3.0, h - snowline + 6.0 * mottle) * (1 - _smoothstep(1.0, 1.5, slope + 0.3 * mottle))
         col = col + (self.SNOW - col) * snow[..., None]
-        col = col * (1.0 + 0.10 * grain)[..., None]
-        # Shade the ground under and around each tree and rock: contact shadows make them sit.
-        step = (xmax - xmin) / n
-        for px, py, pr in self._placed:
-            r = 1.3 * pr
-            c0, c1 = int((px - r - xmin) / step), int((px + r - xmin) / step) + 1
-            r0, r1 = int((ymax - py - r) / step), int((ymax - py + r) / step) + 1
-            sub = (slice(max(r0, 0), min(r1, n)), slice(max(c0, 0), min(c1, n)))
-            d = np.hypot(x[sub] - px, y[sub] - py) / r
-            col[sub] *= (1.0 - 0.45 * np.clip(1.0 - d * d, 0.0, 1.0))[..., None]
-        # Frozen lakes: pale ice with darker clear patches and streaks, a frosted white shore.
-        for lake in self.lakes:
-            cx, cy, rad = lake[0], lake[1], lake[2]
-            r = 1.5 * rad
-            c0, c1 = int((cx - r - xmin) / step), int((cx + r - xmin) / step) + 1
-            r0, r1 = int((ymax - cy - r) / step), int((ymax - cy + r) / step) + 1
-            sub = (slice(max(r0, 0), min(r1, n)), slice(max(c0, 0), min(c1, n)))
-            lx, ly = x[sub], y[sub]
-            d = self._lake_shape(lake, lx, ly)
-            streak = dn.noise(lx / 9.0 + 0.3 * ly, ly / 1.5)  # elongated: wind-polished bands
-            clear = _smoothstep(0.0, 0.6, dn.fbm(lx + 900, ly, 12.0, 3) + 0.3 * streak)
-            ice = self.ICE + (self.ICE_DARK - self.ICE) * clear[..., None]
-            frost = _smoothstep(0.85, 1.0, d)
-            ice = ice + (self.SNOW - ice) * frost[..., None]
-            on_ice = (1 - _smoothstep(1.0, 1.12, d))[..., None]
-            col[sub] = col[sub] * (1 - on_ice) + ice * on_ice
         # Atmospheric perspective baked in: the mountains are always far from the drone.
-        rho = np.maximum(np.abs(x), np.abs(y))
-        haze = 0.35 * _smoothstep(180.0, 260.0, rho)
+        haze = 0.3 * _smoothstep(175.0, 260.0, np.maximum(np.abs(x), np.abs(y)))
         col = col + (self.HAZE - col) * haze[..., None]
+        col = _upsample(col, f)
+
+        # Fine grain at texel scale: seeded value noise (0.5 m and 2 m blobs) plus white noise.
+        grain = (0.05 * _upsample(rng.standard_normal((n // 2, n // 2)), 2)
+                 + 0.05 * _upsample(rng.standard_normal((n // 8, n // 8)), 8)
+                 + 0.03 * rng.standard_normal((n, n), dtype=np.float32))
+        col *= (1.0 + np.clip(grain, -0.2, 0.2))[..., None]
+
+        def window(cx, cy, r):
+            c0, c1 = max(int((cx - r - xmin) / step), 0), min(int((cx + r - xmin) / step) + 1, n)
+            r0, r1 = max(int((ymax - cy - r) / step), 0), min(int((ymax - cy + r) / step) + 1, n)
+            wx = xmin + (np.arange(c0, c1) + 0.5) * step
+            wy = ymax - (np.arange(r0, r1) + 0.5) * step
+            return (slice(r0, r1), slice(c0, c1)), *np.meshgrid(wx, wy)
+
+        # Shade the ground under and around each tree and rock: contact shadows make them sit.
+        for px, py, pr in self._placed:
+            sub, wx, wy = window(px, py, 1.3 * pr)
+            d2 = ((wx - px) ** 2 + (wy - py) ** 2) / (1.3 * pr) ** 2
+            col[sub] *= (1.0 - 0.45 * np.clip(1.0 - d2, 0.0, 1.0))[..., None]
+        # Frozen lakes: pale ice with darker clear patches and wind-polished streaks, a frosted
+        # shore line and a thin band of snow drifted onto the bank.
+        for lake in self.lakes:
+            sub, lx, ly = window(lake[0], lake[1], 1.5 * lake[2])
+            d = self._lake_shape(lake, lx, ly)
+            streak = dn.noise(lx / 10.0 + 0.3 * ly, ly / 1.6)
+            clear = _smoothstep(0.0, 0.7, dn.fbm(lx + 900, ly, 14.0, 3) + 0.35 * streak)
+            ice = self.ICE + (self.ICE_DARK - self.ICE) * clear[..., None]
+            ice = ice + (self.SNOW - ice) * _smoothstep(0.93, 1.0, d)[..., None]
+            on_ice = 1 - _smoothstep(1.0, 1.04, d)
+            bank = _smoothstep(1.0, 1.02, d) * (1 - _smoothstep(1.04, 1.12 + 0.05 * streak, d))
+            a = (on_ice + 0.7 * bank)[..., None]
+            target = np.where((d < 1.02)[..., None], ice, self.SNOW)
+            col[sub] = col[sub] * (1 - a) + target * a
         img = np.clip(col * 255.0 + 0.5, 0, 255).astype(np.uint8)
         buf = io.BytesIO()
         Image.fromarray(img).save(buf, format="PNG", compress_level=1)
@@ -453,7 +493,7 @@ class MountainsScene(Scene):
                         jit = 1.0 + 0.12 * np.sin(np.arange(8) * 2.1 + x + s * 5)
                         rings.append(_ring(x, y, zc + rz * s, radius * math.sqrt(1 - s * s), 8, phase + s, jit))
                     crowns[shade].ring_solid(rings, top=np.array([x, y, zc + rz]), bottom=np.array([x, y, zc - rz]))
-                trunks.ring_solid([_ring(x, y, z0, trunk_r, 5, phase), _ring(x, y, z0 + trunk_h + 0.5, trunk_r * 0.7, 5, phase)])
+                trunks.ring_solid([_ring(x, y, z0, trunk_r, 5, phase), _ring(x, y, z0 + trunk_h + 0.5, trunk_r * 0.7, 5, phase)], caps=False)
             origin = (c[0], c[1], 0.0)
             pos = f'pos="{c[0]:.3f} {c[1]:.3f} 0"'
             assets.append(trunks.xml(f"trunks{k:02d}", origin))
