@@ -29,6 +29,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 BIN = Path(sys.executable).parent
 
 
+def pytest_configure(config):
+    # LeRobot requires a (1,) array for a (1,) feature and `datasets` then converts it with
+    # float(array): one NumPy DeprecationWarning per frame recorded. Not ours to fix.
+    config.addinivalue_line(
+        "filterwarnings", "ignore:Conversion of an array with ndim > 0 to a scalar:DeprecationWarning:datasets")
+
+
 def pytest_unconfigure(config):
     shutil.rmtree(_HOME, ignore_errors=True)
 

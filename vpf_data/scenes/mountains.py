@@ -25,6 +25,7 @@ from __future__ import annotations
 import io
 import math
 import struct
+from typing import NamedTuple
 
 import numpy as np
 
@@ -152,6 +153,16 @@ def _ring(cx, cy, z, r, n, phase, jitter=None):
     return np.stack([cx + rr * np.cos(a), cy + rr * np.sin(a), np.full(n, z)], axis=1)
 
 
+class _Lake(NamedTuple):
+    cx: float
+    cy: float
+    radius: float  # mean shore radius along the long axis, metres
+    angle: float  # long axis direction
+    aspect: float  # long over short axis
+    harmonics: np.ndarray  # (k, 2): amplitude and phase of shore wobbles of order 2, 3, ...
+    level: float  # ice surface height
+
+
 class MountainsScene(Scene):
     name = "mountains"
     # Height-field samples per side: 520 m / 128 cells = 4.06 m cells. llvmpipe's frame time
@@ -161,8 +172,8 @@ class MountainsScene(Scene):
     tex_size = 2048  # terrain texture side: 0.25 m texels (smooth fields computed at 1 m, upsampled)
     corridor = 4.0  # metres kept free of trees and rocks either side of each reference path
     meadow_max = 1.1  # the flight area's rolling ground stays below this (paths fly at 2.5 m)
-    n_lakes = 4
-    n_clusters = 46
+    n_lakes = 5
+    n_clusters = 60
     n_rock_groups = 16
 
     # palette (linear-ish RGB in [0, 1])
@@ -191,7 +202,7 @@ class MountainsScene(Scene):
             ab = np.concatenate([np.diff(wp, axis=0) for wp in self._corridors])
             self._segments = (a, ab, np.maximum((ab * ab).sum(axis=1), 1e-12))
 
-        self.lakes = self._place_lakes(rng)  # (cx, cy, radius, harmonics (3, 2), level)
+        self.lakes = self._place_lakes(rng)
         xmin, xmax, ymin, ymax = self.bounds
         self._step = (xmax - xmin) / (self.grid - 1)
         xs = np.linspace(xmin, xmax, self.grid)
@@ -221,25 +232,27 @@ class MountainsScene(Scene):
 
     def _mountains(self, x, y):
         w = self._mountain_weight(x, y)
-        # Five octaves: the finest (7.5 m) still spans two hfield cells; the texture adds the rest.
-        ridges = self._mountain_noise.ridged(x, y, 120.0, 5)
+        # Five octaves: the finest (10 m) still spans two hfield cells; the texture adds the rest.
+        ridges = self._mountain_noise.ridged(x, y, 160.0, 5)
         massif = 0.75 + 0.4 * self._mountain_noise.fbm(x + 500.0, y, 300.0, 2)  # taller in some directions
         return w ** 1.6 * (22.0 + 120.0 * massif * ridges ** 1.3)
 
-    def _lake_shape(self, lake, x, y):
-        """Distance to the lake's centre over its (wobbly) shoreline radius: < 1 on the ice."""
-        cx, cy, r, harm, _ = lake
-        dx, dy = x - cx, y - cy
-        a = np.arctan2(dy, dx)
-        wob = 1.0 + sum(harm[k, 0] * np.cos((k + 2) * a + harm[k, 1]) for k in range(len(harm)))
-        return np.hypot(dx, dy) / (r * wob)
+    @staticmethod
+    def _lake_shape(lake: _Lake, x, y):
+        """Distance to the lake's centre over its (wobbly, elongated) shore radius: < 1 on the ice."""
+        dx, dy = x - lake.cx, y - lake.cy
+        c, s = math.cos(lake.angle), math.sin(lake.angle)
+        u, v = c * dx + s * dy, (-s * dx + c * dy) * lake.aspect
+        a = np.arctan2(v, u)
+        wob = 1.0 + sum(amp * np.cos((k + 2) * a + ph) for k, (amp, ph) in enumerate(lake.harmonics))
+        return np.hypot(u, v) / (lake.radius * wob)
 
     def _terrain(self, x, y):
         h = self._meadow(x, y) + self._mountains(x, y)
         for lake in self.lakes:
             d = self._lake_shape(lake, x, y)
             t = _smoothstep(1.0, 1.7, d)  # flat ice inside, a bank blending back to the meadow
-            h = np.where(d < 1.9, lake[4] * (1 - t) + h * t, h)
+            h = np.where(d < 1.9, lake.level * (1 - t) + h * t, h)
         return h
 
     def _interp(self, grid, x, y):
@@ -272,32 +285,35 @@ class MountainsScene(Scene):
     # ------------------------------------------------------------ placement
     def _place_lakes(self, rng):
         lakes = []
-        for _ in range(2000):
+        for _ in range(5000):
             if len(lakes) == self.n_lakes:
                 break
-            r = rng.uniform(11.0, 22.0)
+            r = rng.uniform(12.0, 24.0)
             c = rng.uniform([-150.0, -135.0], [150.0, 135.0])
-            harm = np.stack([rng.uniform(0.0, 0.16, 3) / np.arange(1, 4), rng.uniform(0, 2 * math.pi, 3)], axis=1)
-            # Near a path (seen from it), possibly under it, apart from each other.
-            if self._path_distance(c)[0] > 45.0:
+            angle, aspect = rng.uniform(0.0, math.pi), rng.uniform(1.0, 1.7)
+            harm = np.stack([rng.uniform(0.0, 0.2, 4) / np.arange(1, 5) ** 0.7, rng.uniform(0, 2 * math.pi, 4)], axis=1)
+            # Within sight of a path: every other lake lies beside the paths, the rest may lie
+            # under one (frozen and flat, they are flown over).
+            dist = self._path_distance(c)[0]
+            if dist > r + 40.0 or (len(lakes) % 2 == 1 and dist < r + 8.0):
                 continue
-            if any(math.hypot(c[0] - o[0], c[1] - o[1]) < r + o[2] + 40.0 for o in lakes):
+            if any(math.hypot(c[0] - o.cx, c[1] - o.cy) < r + o.radius + 40.0 for o in lakes):
                 continue
             # The ice lies a little below the lowest meadow around it, so it sits in a hollow.
             a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
-            ring = [c[0] + 1.7 * r * np.cos(a), c[1] + 1.7 * r * np.sin(a)]
             disc = rng.uniform(-1, 1, (2, 200)) * r
-            xs = np.concatenate([ring[0], c[0] + disc[0]])
-            ys = np.concatenate([ring[1], c[1] + disc[1]])
+            xs = np.concatenate([c[0] + 1.8 * r * np.cos(a), c[0] + disc[0]])
+            ys = np.concatenate([c[1] + 1.8 * r * np.sin(a), c[1] + disc[1]])
             level = float(self._meadow(xs, ys).min()) - 0.15
-            lakes.append((float(c[0]), float(c[1]), float(r), harm, level))
+            lakes.append(_Lake(float(c[0]), float(c[1]), float(r), float(angle), float(aspect), harm, level))
         return lakes
 
     def _site_ok(self, x, y, radius, placed):
         """Tree/rock site test: off the path corridors, lakes, steep or high ground, others."""
         if self._path_distance((x, y))[0] < self.corridor + radius:
             return False
-        if any(self._lake_shape(lake, x, y) < 1.25 + radius / lake[2] for lake in self.lakes):
+        # (d is relative to the shore radius; across an elongated lake it is `aspect` times tighter)
+        if any(self._lake_shape(lake, x, y) < 1.0 + lake.aspect * (radius + 2.0) / lake.radius for lake in self.lakes):
             return False
         if abs(x) > 235 or abs(y) > 235:
             return False
@@ -391,21 +407,22 @@ class MountainsScene(Scene):
         slope = self._interp(self._slopes, x, y)
         dn = self._detail_noise
         mottle = dn.noise(x / 6.0, y / 6.0)
-        patches = dn.fbm(x, y, 45.0, 3) + 0.25 * mottle  # meadow patches: lush, dry and dark grass
+        patches = dn.fbm(x, y, 45.0, 3) + 0.35 * mottle  # meadow patches: lush, dry and dark grass
         col = self.GRASS + (self.GRASS_DRY - self.GRASS) * _smoothstep(0.1, 0.55, patches)[..., None]
         col = col + (self.GRASS_DARK - col) * _smoothstep(-0.15, -0.5, patches)[..., None]
         # Dark forest on the lower mountain flanks (painted, not modelled: it is always far away).
-        forest = _smoothstep(0.05, 0.25, dn.fbm(x + 300, y, 35.0, 3) + 0.15 * mottle)
-        forest = forest * _smoothstep(4.0, 8.0, h) * (1 - _smoothstep(26.0, 36.0, h)) * (1 - _smoothstep(0.5, 0.8, slope))
+        forest = _smoothstep(0.0, 0.2, dn.fbm(x + 300, y, 35.0, 3) + 0.15 * mottle)
+        forest = forest * _smoothstep(4.0, 8.0, h) * (1 - _smoothstep(24.0, 34.0, h + 5.0 * mottle)) * (1 - _smoothstep(0.8, 1.1, slope))
         col = col + (self.FOREST - col) * forest[..., None]
-        # Rock on steep slopes and, more and more, high up; two greys in bands and blotches.
-        rock_t = _smoothstep(0.45, 0.75, slope + 0.15 * mottle + 0.25 * _smoothstep(15.0, 60.0, h))
+        # Rock where it is too steep for grass (less steep the higher up), in bands and blotches.
+        steep = 1.0 - 0.45 * _smoothstep(10.0, 55.0, h)
+        rock_t = _smoothstep(steep - 0.2, steep + 0.1, slope + 0.2 * mottle)
         rock_tone = _smoothstep(-0.4, 0.4, dn.noise(x / 10.0 + 77, y / 3.0) + 0.5 * mottle)
         rock = self.ROCK + (self.ROCK_DARK - self.ROCK) * rock_tone[..., None]
         col = col + (rock - col) * rock_t[..., None]
-        # Snow above a ragged snow line, sliding off the steepest faces.
-        snowline = 42.0 + 12.0 * dn.fbm(x - 700, y, 70.0, 3)
-        snow = _smoothstep(-3.0, 3.0, h - snowline + 6.0 * mottle) * (1 - _smoothstep(1.0, 1.5, slope + 0.3 * mottle))
+        # Snow above a ragged snow line, sliding off only the steepest faces.
+        snowline = 36.0 + 10.0 * dn.fbm(x - 700, y, 70.0, 3)
+        snow = _smoothstep(-3.0, 3.0, h - snowline + 6.0 * mottle) * (1 - _smoothstep(1.6, 2.2, slope + 0.4 * mottle))
         col = col + (self.SNOW - col) * snow[..., None]
         # Atmospheric perspective baked in: the mountains are always far from the drone.
         haze = 0.3 * _smoothstep(175.0, 260.0, np.maximum(np.abs(x), np.abs(y)))
@@ -414,9 +431,9 @@ class MountainsScene(Scene):
 
         # Fine grain at texel scale: seeded value noise (0.5 m and 2 m blobs) plus white noise.
         grain = (0.05 * _upsample(rng.standard_normal((n // 2, n // 2)), 2)
-                 + 0.05 * _upsample(rng.standard_normal((n // 8, n // 8)), 8)
+                 + 0.08 * _upsample(rng.standard_normal((n // 8, n // 8)), 8)
                  + 0.03 * rng.standard_normal((n, n), dtype=np.float32))
-        col *= (1.0 + np.clip(grain, -0.2, 0.2))[..., None]
+        col *= (1.0 + np.clip(grain, -0.25, 0.25))[..., None]
 
         def window(cx, cy, r):
             c0, c1 = max(int((cx - r - xmin) / step), 0), min(int((cx + r - xmin) / step) + 1, n)
@@ -433,14 +450,14 @@ class MountainsScene(Scene):
         # Frozen lakes: pale ice with darker clear patches and wind-polished streaks, a frosted
         # shore line and a thin band of snow drifted onto the bank.
         for lake in self.lakes:
-            sub, lx, ly = window(lake[0], lake[1], 1.5 * lake[2])
+            sub, lx, ly = window(lake.cx, lake.cy, 1.8 * lake.radius)
             d = self._lake_shape(lake, lx, ly)
             streak = dn.noise(lx / 10.0 + 0.3 * ly, ly / 1.6)
             clear = _smoothstep(0.0, 0.7, dn.fbm(lx + 900, ly, 14.0, 3) + 0.35 * streak)
             ice = self.ICE + (self.ICE_DARK - self.ICE) * clear[..., None]
-            ice = ice + (self.SNOW - ice) * _smoothstep(0.93, 1.0, d)[..., None]
+            ice = ice + (self.SNOW - ice) * _smoothstep(0.96, 1.0, d)[..., None]
             on_ice = 1 - _smoothstep(1.0, 1.04, d)
-            bank = _smoothstep(1.0, 1.02, d) * (1 - _smoothstep(1.04, 1.12 + 0.05 * streak, d))
+            bank = _smoothstep(1.0, 1.02, d) * (1 - _smoothstep(1.03, 1.07 + 0.04 * streak, d))
             a = (on_ice + 0.7 * bank)[..., None]
             target = np.where((d < 1.02)[..., None], ice, self.SNOW)
             col[sub] = col[sub] * (1 - a) + target * a
@@ -489,9 +506,9 @@ class MountainsScene(Scene):
                     # Low-poly ellipsoid crown, radii jittered: a lumpy broad-leaved canopy.
                     zc, rz = z0 + trunk_h + 0.45 * (height - trunk_h), 0.55 * (height - trunk_h)
                     rings = []
-                    for s in (-0.75, -0.3, 0.2, 0.65):
-                        jit = 1.0 + 0.12 * np.sin(np.arange(8) * 2.1 + x + s * 5)
-                        rings.append(_ring(x, y, zc + rz * s, radius * math.sqrt(1 - s * s), 8, phase + s, jit))
+                    for s in (-0.6, 0.05, 0.65):
+                        jit = 1.0 + 0.13 * np.sin(np.arange(7) * 2.1 + x + s * 5)
+                        rings.append(_ring(x, y, zc + rz * s, radius * math.sqrt(1 - s * s), 7, phase + s, jit))
                     crowns[shade].ring_solid(rings, top=np.array([x, y, zc + rz]), bottom=np.array([x, y, zc - rz]))
                 trunks.ring_solid([_ring(x, y, z0, trunk_r, 5, phase), _ring(x, y, z0 + trunk_h + 0.5, trunk_r * 0.7, 5, phase)], caps=False)
             origin = (c[0], c[1], 0.0)
