@@ -56,3 +56,11 @@ def vpf_app(name: str):
         return task
 
     return decorate
+
+
+def compose_config(overrides: list[str] | None = None):
+    """The config an app would see for these command-line overrides (for scripts and tests)."""
+    from hydra import compose, initialize_config_module
+
+    with initialize_config_module(config_module="vpf_conf", version_base="1.3"):
+        return compose(config_name=CONFIG_NAME, overrides=list(overrides or []))

@@ -258,6 +258,41 @@ def open_dataset(repo_id: str, root=None, episodes=None, revision=None):
     return LeRobotDataset(repo_id, root=root, episodes=episodes, revision=revision, video_backend="pyav")
 
 
+def episode_frames(ds, episode_index: int) -> np.ndarray:
+    """All camera frames of one episode, (T, H, W, 3) uint8, decoded in one sequential pass.
+
+    LeRobot's item loader seeks and decodes per frame (about 20 frames/s at 256x144 here), which
+    is right for random access but far too slow to stream a dataset through a backbone. This
+    reads the same mp4 with the same decoder (PyAV) front to back, so the pixels are identical.
+    PNG-frame datasets fall back to the item loader.
+    """
+    import av
+
+    ep = ds.meta.episodes[episode_index]
+    start, length = int(ep["dataset_from_index"]), int(ep["length"])
+    if IMAGE_KEY not in ds.meta.video_keys:
+        rows = [ds.hf_dataset[start + k][IMAGE_KEY] for k in range(length)]
+        return np.stack([np.asarray(r.convert("RGB")) if hasattr(r, "convert") else
+                         (r.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8) for r in rows])
+    file = ds.root / ds.meta.get_video_file_path(episode_index, IMAGE_KEY)
+    t0 = float(ep[f"videos/{IMAGE_KEY}/from_timestamp"])
+    fps = ds.fps
+    out = [None] * length
+    with av.open(str(file)) as container:
+        stream = container.streams.video[0]
+        container.seek(int(t0 / stream.time_base), stream=stream, backward=True, any_frame=False)
+        for frame in container.decode(stream):
+            k = round((float(frame.pts * stream.time_base) - t0) * fps)
+            if k >= length:
+                break
+            if k >= 0:
+                out[k] = frame.to_ndarray(format="rgb24")
+    missing = [k for k, f in enumerate(out) if f is None]
+    if missing:
+        raise DatasetError(f"{file}: episode {episode_index} is missing {len(missing)} frames (first: {missing[0]})")
+    return np.stack(out)
+
+
 def split_episodes(info: dict, split: str) -> list[int]:
     """Episode indices of a split from info.json's 'start:stop' ranges."""
     rng = info.get("splits", {}).get(split)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from vpf_policy.configuration_vpf import ACTION_KEY, IMAGE_KEY
+from vpf_policy.configuration_vpf import IMAGE_KEY
 
 CACHE_FORMAT = 1  # bump when the way features are computed changes
 
@@ -75,23 +75,38 @@ def cache_key(dataset_root: Path, config, dtype: torch.dtype) -> dict:
 @torch.no_grad()
 def compute_features(policy, preprocessor, dataset, batch_size: int = 64, num_workers: int = 0,
                      progress: bool = True) -> FeatureSet:
-    """Run the frozen backbone over every frame of a LeRobot dataset, in order."""
+    """Run the frozen backbone over every frame of a LeRobot dataset, episode by episode, in order.
+
+    Frames are decoded one episode at a time in a sequential pass (vpf_data.dataset.episode_frames);
+    labels come straight from the dataset's table. `num_workers` is unused (kept for the API).
+    """
+    import numpy as np
     from tqdm import tqdm
 
-    loader = torch.utils.data.DataLoader(dataset, batch_size=batch_size, shuffle=False, num_workers=num_workers)
+    from vpf_data.dataset import episode_frames
+
     policy.eval()
-    feats, labels, episodes = [], [], []
-    dtype = None
-    with tqdm(total=len(dataset), unit="img", desc="backbone features", disable=not progress) as bar:
-        for batch in loader:
-            images = preprocessor({IMAGE_KEY: batch[IMAGE_KEY]})[IMAGE_KEY]
-            f = policy.features(images)
-            dtype = dtype or _storage_dtype(policy)
-            feats.append(f.to(dtype).cpu())
-            labels.append(batch[ACTION_KEY].reshape(len(f), -1)[:, 0].float())
-            episodes.append(batch["episode_index"].reshape(-1).long())
-            bar.update(len(f))
-    return FeatureSet(torch.cat(feats), torch.cat(labels), torch.cat(episodes))
+    dtype = _storage_dtype(policy)
+    table = dataset.hf_dataset.with_format(None)
+    all_labels = torch.as_tensor(np.asarray(table["action"], dtype=np.float32).reshape(len(table), -1)[:, 0])
+    all_episodes = torch.as_tensor(np.asarray(table["episode_index"], dtype=np.int64).reshape(-1))
+    feats = []
+    with tqdm(total=len(table), unit="img", desc="backbone features", disable=not progress) as bar:
+        for ep in range(dataset.meta.total_episodes):
+            frames = episode_frames(dataset, ep)
+            for i in range(0, len(frames), batch_size):
+                # Same conversion as LeRobot's loader: uint8 HWC -> float CHW in [0, 1].
+                images = torch.from_numpy(frames[i:i + batch_size]).permute(0, 3, 1, 2).float().div_(255.0)
+                images = preprocessor({IMAGE_KEY: images})[IMAGE_KEY]
+                feats.append(policy.features(images).to(dtype).cpu())
+                bar.update(len(images))
+    feats = torch.cat(feats)
+    # Frames were read episode by episode; the table is in the same (episode, frame) order.
+    order = torch.argsort(all_episodes, stable=True)
+    labels, episodes = all_labels[order], all_episodes[order]
+    if len(feats) != len(labels):
+        raise RuntimeError(f"decoded {len(feats)} frames but the dataset table has {len(labels)} rows")
+    return FeatureSet(feats, labels, episodes)
 
 
 def _storage_dtype(policy) -> torch.dtype:

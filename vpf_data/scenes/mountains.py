@@ -10,10 +10,10 @@ ground and the geometry queries agree exactly. The colour comes from one 2-D tex
 over the height field (MuJoCo maps a 2-D texture once across an hfield, image top = +y),
 computed from height, slope and noise: grass low, rock on steep slopes, snow high, ice on lakes.
 
-Trees and boulders are grouped into clusters, and each cluster is one or a few mesh geoms
-(crowns, trunks, rocks) instead of one geom per part: llvmpipe's frame time grows with the
-number of geoms, and a few hundred low-poly trees in ~100 geoms render far faster than the same
-trees as ~700 cylinders and ellipsoids. Every tree and rock is still its own `Obstacle`.
+Trees and boulders are grouped into clumps, and each clump is one to three low-poly mesh geoms
+(trunks, two crown tints; rocks) instead of geoms per tree: llvmpipe's frame time grows with the
+number of geoms, and the same ~470 trees as 945 cylinder + ellipsoid geoms cost ~4x the CPU per
+256x144 frame (60 vs 16 ms). Every tree and rock is still its own cylinder `Obstacle`.
 
 Lakes, trees and rocks keep out of a corridor around the registered reference paths of this
 scene (lakes may lie under a path: they are flat and low), and the meadow height is bounded so
@@ -95,7 +95,7 @@ class _Perlin:
 
 
 class _Mesh:
-    """Accumulates closed, outward-wound (counter-clockwise) triangle parts into one mesh."""
+    """Accumulates outward-wound (counter-clockwise) triangle parts into one mesh."""
 
     def __init__(self):
         self.verts, self.faces, self.n = [], [], 0
@@ -166,8 +166,9 @@ class _Lake(NamedTuple):
 class MountainsScene(Scene):
     name = "mountains"
     # Height-field samples per side: 520 m / 128 cells = 4.06 m cells. llvmpipe's frame time
-    # grows with the hfield's triangle count (every cell is drawn, in view or not): 257 samples
-    # cost ~3x the frame time of 129, and 4 m cells carry the meadows' swells and the lake banks.
+    # grows with the hfield's triangle count (every cell is drawn, in view or not; splitting it
+    # into tiles does not help): with 257 samples a 256x144 frame took ~35 ms of CPU against ~15
+    # with 129. 4 m cells carry the meadows' swells and the lake banks.
     grid = 129
     tex_size = 2048  # terrain texture side: 0.25 m texels (smooth fields computed at 1 m, upsampled)
     corridor = 4.0  # metres kept free of trees and rocks either side of each reference path
