@@ -50,6 +50,7 @@ def machine() -> dict:
 def write_result(name: str, data: dict) -> Path:
     RESULTS.mkdir(parents=True, exist_ok=True)
     out = RESULTS / f"{name}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"benchmark": name, "date": time.strftime("%Y-%m-%d %H:%M:%S"),
                                "machine": machine(), **data}, indent=2, default=str))
     print(out)

@@ -11,7 +11,7 @@ seed: 0                     # every random draw (jitter, init, shuffling) derive
 
 flight:
   step: 0.2                 # metres per step along the heading (paper: 0.2)
-  capture_radius: 1.0       # metres: a waypoint this close counts as reached (see vpf_data/flight.py)
+  capture_radius: 0.5       # metres: a waypoint this close counts as reached (see vpf_data/flight.py)
 
 jitter:                     # path augmentation (paper Sec. 3.3)
   position: 1.0             # metres: U[-p, p] added to x and to y of every recorded pose
@@ -40,7 +40,8 @@ train:
   feature_dtype: auto       # auto = bf16 on CPUs with AMX/AVX512-bf16 and on CUDA, else fp32
   num_workers: 0            # decode workers for the uncached path
   output_dir: null          # null = the run directory; the checkpoint lands in <dir>/checkpoint
-  resume: true              # continue from <output_dir>/checkpoint/last if it exists
+  resume: true              # continue from <output_dir>/checkpoint/training_state.pt if it exists
+  train_episodes: null      # train on the first N train-split copies only (paper's Figure 4); null = all
 
 eval:
   policy_path: null         # checkpoint dir (pretrained_model); null = vpf-run's own

@@ -42,10 +42,9 @@ def pytest_unconfigure(config):
 
 def make_cfg(*overrides: str):
     """The Hydra config the apps see, composed from conf/ (the `vpf_conf` package)."""
-    from hydra import compose, initialize_config_module
+    from vpf_data.app import compose_config
 
-    with initialize_config_module("vpf_conf", version_base="1.3"):
-        return compose("vpf", overrides=list(overrides))
+    return compose_config(list(overrides))
 
 
 def tree_snapshot(root: Path) -> dict[str, bytes]:

@@ -35,14 +35,15 @@ from vpf_data.paths import Path
 @dataclass(frozen=True)
 class FlightConfig:
     step: float = 0.2  # metres moved per step, along the heading (paper: 0.2)
-    capture_radius: float = 1.0  # metres: within this of the target, the target is reached
+    capture_radius: float = 0.5  # metres: within this of the target, the target is reached
+    # (0.5 m: the expert then cuts corners by at most ~0.35 m; 1 m gave a 0.10 m MCTD floor on path1)
     max_turn: float | None = None  # rad per step; None = unlimited, as in the paper
 
 
 class WaypointTracker:
     """Which waypoint is next, by the tracking rule in the module docstring."""
 
-    def __init__(self, waypoints: np.ndarray, capture_radius: float = 1.0, index: int = 1):
+    def __init__(self, waypoints: np.ndarray, capture_radius: float = 0.5, index: int = 1):
         self.waypoints = np.asarray(waypoints, dtype=np.float64)
         self.capture_radius = capture_radius
         self.index = index  # index of the target waypoint; len(waypoints) once the path is done

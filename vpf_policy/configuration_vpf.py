@@ -44,7 +44,7 @@ class StepDecaySchedulerConfig(LRSchedulerConfig):
 @dataclass
 class VPFConfig(PreTrainedConfig):
     # --- architecture (paper: VGG-16 conv layers, frozen -> Linear(., 512) -> ReLU -> Linear(512, 1))
-    backbone: str = "efficientnet_lite0"  # a name in vpf_policy.backbones.BACKBONES
+    backbone: str = "efficientnet_lite0_blocks"  # a name in vpf_policy.backbones.BACKBONES
     weights: str = "imagenet"  # "imagenet", "none" (seeded random init) or a local state-dict file
     freeze_backbone: bool = True  # frozen conv features (paper); enables the feature cache
     hidden_dim: int = 512  # width of the head's hidden layer (paper: 512)

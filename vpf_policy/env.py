@@ -72,8 +72,8 @@ def resolve_env_path(path: str = "path1", scene: str | None = None, scene_seed: 
 class VPFPathEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(self, path: str = "path1", scene_seed: int = 0, camera="cpu", step: float = 0.2,
-                 capture_radius: float = 1.0, max_turn: float | None = None, budget_factor: float = 3.0,
+    def __init__(self, path: str = "path1", scene_seed: int = 0, camera="cpu", step: float = FlightConfig.step,
+                 capture_radius: float = FlightConfig.capture_radius, max_turn: float | None = None, budget_factor: float = 3.0,
                  lost_distance: float = 10.0, start_jitter=(0.0, 0.0), path_file: str | None = None,
                  scene: str | None = None, render_mode: str | None = "rgb_array"):
         if render_mode not in (None, "rgb_array"):

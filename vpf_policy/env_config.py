@@ -38,8 +38,8 @@ class VPFEnvConfig(EnvConfig):
     scene: str | None = None  # None: the path's own scene (needed for a custom path without one in its file)
     scene_seed: int = 0
     path_file: str | None = None  # CSV / YAML waypoints: a custom path
-    step: float = 0.2  # metres per step (paper)
-    capture_radius: float = 1.0
+    step: float = FlightConfig.step  # metres per step (paper: 0.2)
+    capture_radius: float = FlightConfig.capture_radius  # metres (see vpf_data/flight.py)
     max_turn: float | None = None  # rad per step; None = unlimited (paper)
     budget_factor: float = 3.0  # step budget = factor x the optimal path's steps
     lost_distance: float = 10.0  # end the episode when the cross-track distance exceeds this (m)

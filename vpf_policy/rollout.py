@@ -1,6 +1,9 @@
 """Closed-loop rollout: the policy steers from camera images alone, through the one flight model.
 
-    result = rollout(policy_fn, path, camera)          # policy_fn(frame) -> yaw command (rad)
+    result = rollout(policy_fn, path, camera)   # policy_fn(frame, drone, tracker) -> yaw command (rad)
+
+A learned policy only looks at the frame; the drone and tracker are passed so that reference
+controllers (the expert oracle, a constant policy) can be flown through the very same loop.
 
 Each step: render the onboard camera at the drone's pose, ask the policy for a yaw, turn by it
 (optionally clipped to a maximum turn), move 0.2 m along the heading at fixed altitude. The
@@ -35,11 +38,11 @@ class RolloutResult:
     extra: dict = field(default_factory=dict)
 
 
-def policy_fn_from(policy, preprocessor, postprocessor) -> Callable[[np.ndarray], float]:
-    """Wrap a LeRobot policy and its processors as frame (H, W, 3) uint8 -> yaw."""
+def policy_fn_from(policy, preprocessor, postprocessor) -> Callable[..., float]:
+    """Wrap a LeRobot policy and its processors as frame (H, W, 3) uint8 -> yaw (pose unused)."""
 
     @torch.no_grad()
-    def fn(frame: np.ndarray) -> float:
+    def fn(frame: np.ndarray, drone=None, tracker=None) -> float:
         image = torch.from_numpy(frame).permute(2, 0, 1).float().div_(255.0)  # as LeRobot's loader gives it
         batch = preprocessor({IMAGE_KEY: image})
         return float(postprocessor(policy.select_action(batch)).reshape(-1)[0])
@@ -47,7 +50,7 @@ def policy_fn_from(policy, preprocessor, postprocessor) -> Callable[[np.ndarray]
     return fn
 
 
-def rollout(policy_fn: Callable[[np.ndarray], float], path, camera, flight: FlightConfig = FlightConfig(),
+def rollout(policy_fn: Callable[..., float], path, camera, flight: FlightConfig = FlightConfig(),
             start_offset=(0.0, 0.0), start_heading_offset: float = 0.0, budget_factor: float = 3.0,
             lost_distance: float = 10.0, logger=None) -> RolloutResult:
     drone = Drone.at_start(path, flight, offset=tuple(start_offset), heading_offset=start_heading_offset)
@@ -55,7 +58,7 @@ def rollout(policy_fn: Callable[[np.ndarray], float], path, camera, flight: Flig
 
     def steer(d: Drone, tracker) -> float:
         frame = camera.render(d.state)
-        cmd = policy_fn(frame)
+        cmd = policy_fn(frame, d, tracker)
         predictions.append(cmd)
         steer.frame = frame
         return cmd

@@ -96,6 +96,11 @@ def train_from_cfg(cfg, out_dir: Path, progress: bool = True) -> dict:
     torch.set_flush_denormal(True)  # denormal floats in the head's gradients nearly doubled epoch time
     device = pick_device(str(tc.device))
     ds, train_eps, test_eps = open_training_dataset(cfg)
+    if tc.get("train_episodes") is not None:
+        n = int(tc.train_episodes)
+        if not 1 <= n <= len(train_eps):
+            raise ValueError(f"train.train_episodes={n} but the dataset has {len(train_eps)} train episodes")
+        train_eps = train_eps[:n]
     h, w, _ = ds.meta.info["features"][IMAGE_KEY]["shape"]
     pconf = policy_config_from_cfg(cfg, h, w, device)
     policy = VPFPolicy(pconf).to(device)
@@ -188,6 +193,7 @@ def train_from_cfg(cfg, out_dir: Path, progress: bool = True) -> dict:
     epoch_times = [r["epoch_seconds"] for r in history[start_epoch:]] or [0.0]
     return {
         "dataset": {"repo_id": ds.repo_id, "root": str(ds.root), "config_hash": (read_vpf_meta(ds.root) or {}).get("config_hash"),
+                    "train_episodes": len(train_eps),
                     "train_frames": int(sum(ds.meta.episodes[i]["length"] for i in train_eps)),
                     "test_frames": int(sum(ds.meta.episodes[i]["length"] for i in test_eps))},
         "policy": {"backbone": pconf.backbone, "weights": pconf.weights, "frozen": pconf.freeze_backbone,
@@ -230,7 +236,8 @@ def _identity(cfg, ds) -> dict:
     from omegaconf import OmegaConf
 
     t = OmegaConf.to_container(cfg.train, resolve=True)
-    keep = {k: t[k] for k in ("batch_size", "lr", "lr_step_epochs", "lr_gamma", "feature_cache", "feature_dtype")}
+    keep = {k: t.get(k) for k in ("batch_size", "lr", "lr_step_epochs", "lr_gamma", "feature_cache", "feature_dtype",
+                                   "train_episodes")}
     return {"train": keep, "policy": OmegaConf.to_container(cfg.policy, resolve=True), "seed": int(cfg.seed),
             "dataset": (read_vpf_meta(ds.root) or {}).get("config_hash")}
 
