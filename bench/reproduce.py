@@ -42,7 +42,7 @@ def base_overrides(args, path: str, config: str) -> list[str]:
           f"train.lr_step_epochs={max(1, args.epochs // 4)}"]
     if args.copies is not None:
         ov += [f"dataset.n_augmented={args.copies}", f"dataset.n_test={max(1, args.copies // 4)}"]
-    return ov
+    return ov + list(args.extra or [])
 
 
 def job(name: str, overrides: list[str], fn):
@@ -90,7 +90,7 @@ def cmd_table1(args):
 def cmd_table2(args):
     for config in args.configs.split(","):
         for path in args.paths.split(","):
-            job(f"table2_{config}_{path}_{args.camera}", base_overrides(args, path, config), _run)
+            job(f"table2_{config}{args.tag}_{path}_{args.camera}", base_overrides(args, path, config), _run)
 
 
 def cmd_fig4(args):
@@ -164,6 +164,8 @@ def main(argv=None):
     ap.add_argument("--epochs", type=int, default=100)
     ap.add_argument("--copies", type=int, default=None, help="augmented copies (default: the paper's 16)")
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--tag", default="", help="suffix for the config name in job names (with --extra)")
+    ap.add_argument("--extra", nargs="*", default=[], help="more Hydra overrides, e.g. dataset.video=false")
     args = ap.parse_args(argv)
     globals()[f"cmd_{args.command}"](args)
 

@@ -15,6 +15,8 @@ import json
 import os
 import multiprocessing as mp
 import shutil
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path as FilePath
@@ -135,6 +137,10 @@ def record(path, scene_seed: int, spec, repo_id: str, root: FilePath, *, seed: i
         shutil.rmtree(tmp)  # left by a run that was killed hard
     task = task_string(path.name, path.scene)
     pool = None
+    # A `kill` (SIGTERM) gets the same clean-up as Ctrl-C: no half-written dataset is left.
+    previous_term = signal.getsignal(signal.SIGTERM)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         ds = LeRobotDataset.create(repo_id, fps, features(spec.height, spec.width, video), root=tmp,
                                    robot_type="vpf_drone", use_videos=video, vcodec=vcodec)
@@ -170,6 +176,8 @@ def record(path, scene_seed: int, spec, repo_id: str, root: FilePath, *, seed: i
     finally:
         if pool is not None:
             pool.terminate()
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous_term)
     wall = time.perf_counter() - t0
     return {
         "repo_id": repo_id,
@@ -186,6 +194,10 @@ def record(path, scene_seed: int, spec, repo_id: str, root: FilePath, *, seed: i
         "frames_per_second": round(n_frames / wall, 2),
         "size_on_disk_mb": round(size_on_disk(root) / 2**20, 2),
     }
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _write_metadata(root: FilePath, plans, provenance: dict, path) -> None:
