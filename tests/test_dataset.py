@@ -254,20 +254,6 @@ def test_lerobot_edit_dataset_info(tiny_dataset):
     assert "FPS: 10" in r.stdout
 
 
-class _OneDimView(torch.utils.data.Dataset):
-    """Our dataset with (1,) features as 1-d tensors, as lerobot-dataset-viz expects."""
-
-    def __init__(self, ds):
-        self.ds, self.repo_id, self.meta = ds, ds.repo_id, ds.meta
-
-    def __len__(self):
-        return len(self.ds)
-
-    def __getitem__(self, i):
-        item = self.ds[i]
-        return item | {k: torch.atleast_1d(item[k]) for k in (ACTION_KEY, NEXT_WAYPOINT_KEY)}
-
-
 @pytest.mark.xfail(raises=TypeError, strict=True,
                    reason="lerobot 0.4.4 lerobot-dataset-viz iterates the action of each frame, which LeRobot "
                           "itself returns as a 0-d tensor for a (1,) feature (huggingface/lerobot#3415)")
@@ -279,10 +265,23 @@ def test_lerobot_visualiser_on_the_dataset_as_loaded(tmp_path, short_dataset):
 
 
 def test_lerobot_visualiser_writes_an_rrd(tmp_path, short_dataset):
+    from vpf_data.viz import OneDimView
+
     from lerobot.scripts.lerobot_dataset_viz import visualize_dataset
 
     d = open_dataset(short_dataset.repo_id, short_dataset.root, episodes=[0])
-    rrd = visualize_dataset(_OneDimView(d), episode_index=0, mode="local", save=True, output_dir=tmp_path)
+    rrd = visualize_dataset(OneDimView(d), episode_index=0, mode="local", save=True, output_dir=tmp_path)
     assert rrd is not None and rrd.suffix == ".rrd" and rrd.parent == tmp_path
     assert rrd.name == f"{short_dataset.repo_id.replace('/', '_')}_episode_0.rrd"
     assert rrd.stat().st_size > 10_000
+
+
+def test_vpf_data_show_logs_the_episode_beside_its_path(tmp_path, short_dataset):
+    import rerun.dataframe as rdf
+
+    from vpf_data.viz import show_episode
+
+    rrd = show_episode(short_dataset.repo_id, short_dataset.root, 1, tmp_path)
+    entities = {c.entity_path for c in rdf.load_recording(rrd).schema().component_columns()}
+    for e in ("/world/desired_path", "/world/waypoints", "/world/episode_poses", "/observation.images.front"):
+        assert e in entities, (e, entities)
