@@ -1,18 +1,24 @@
 #!/usr/bin/env bash
-# Every benchmark, in order: short speed benchmarks first, then the resumable reproduction.
-#   bash bench/run_all.sh [EPOCHS]     (results in bench/results/, summary in BENCHMARKS.md)
+# Every benchmark, in order: short speed benchmarks first, then the resumable reproduction,
+# most informative jobs first.   bash bench/run_all.sh [EPOCHS]
+# Results land in bench/results/ (summary in BENCHMARKS.md). Jobs whose results exist are
+# skipped, so re-running completes an interrupted sitting.
 set -uo pipefail
 cd "$(dirname "$0")"
 PY=${PY:-../.venv/bin/python}
 EPOCHS=${1:-40}
-$PY bench_render.py
-$PY bench_features.py
-$PY bench_record.py
-$PY bench_train.py --epochs 2 --n-augmented 2
-$PY reproduce.py table1
-$PY reproduce.py table2 --configs default --epochs "$EPOCHS"
-$PY reproduce.py fig4 --configs default --epochs "$EPOCHS"
-$PY reproduce.py table2 --configs vgg16_random --paths path1 --epochs "$EPOCHS"
-$PY reproduce.py table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -png --extra dataset.video=false
-$PY reproduce.py robustness --configs default --seeds 3 --epochs "$EPOCHS"
-$PY reproduce.py report
+R="$PY reproduce.py"
+[ -f results/render.json ] || $PY bench_render.py
+[ -f results/features.json ] || $PY bench_features.py
+[ -f results/record.json ] || $PY bench_record.py
+[ -f results/train_cache_efficientnet_lite0_blocks_cpu.json ] || \
+  $PY bench_train.py --epochs 2 --n-augmented 2 --backbone efficientnet_lite0_blocks
+$R table1
+$R table2 --configs default --paths path1 --epochs "$EPOCHS"
+$R fig4 --configs default --epochs "$EPOCHS"
+$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -png --extra dataset.video=false
+$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -jitter0.3 --extra jitter.heading=0.3
+$R table2 --configs vgg16_random --paths path1 --epochs "$EPOCHS"
+$R table2 --configs default --paths path2,path3,path4 --epochs "$EPOCHS"
+$R robustness --configs default --seeds 3 --epochs "$EPOCHS"
+$R report
