@@ -187,7 +187,7 @@ def test_vgg16_imagenet_offline_raises_clear_error(tmp_path, monkeypatch):
 
 
 def test_unknown_name_or_weights():
-    with pytest.raises(ValueError, match="efficientnet_lite0, vgg16"):
+    with pytest.raises(ValueError, match="efficientnet_lite0, efficientnet_lite0_blocks, vgg16"):
         B.build_backbone("resnet50", "imagenet")
     with pytest.raises(ValueError, match="efficientnet_lite0"):
         B.feature_shape("resnet50", 144, 256)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vpf_data.flight import WaypointTracker, expert_walk
+from vpf_data.flight import FlightConfig, WaypointTracker, expert_walk
 from vpf_data.metrics import (completion, cross_track_distances, mean_cross_track_distance,
                               mean_waypoints_min_distance, path_metrics)
 from vpf_data.paths import Path
@@ -80,16 +80,19 @@ def test_metrics_of_the_expert_walk():
     xy = np.vstack([f.states[:, :2], f.final_state[None, :2]])
     m = path_metrics(xy, p.waypoints, reached_index=len(p.waypoints))
     assert m["completion"] == 1.0
-    # The corner is cut from (9, 0), 1 m before it; the chord to (10, 10) passes the corner at
-    # 10 / sqrt(101) (distance from (10, 0) to the line through (9, 0) and (10, 10)).
-    assert m["max_cross_track_m"] < 1.0
+    # The target switches at the first 0.2 m step within the capture radius r of (10, 0), at
+    # (10 - c, 0) with c = 0.2 * floor(r / 0.2); the chord from there to (10, 10) passes the
+    # corner at c * 10 / hypot(c, 10) (distance from (10, 0) to that line).
+    r = FlightConfig().capture_radius
+    c = 0.2 * math.floor(r / 0.2 + 1e-9)
+    assert m["max_cross_track_m"] < r
     # Poses are 0.2 m apart along the chord, so the nearest one is within
     # sqrt(d^2 + 0.1^2) - d of that continuous minimum d.
-    d = 10 / math.sqrt(101)
+    d = c * 10 / math.hypot(c, 10)
     corner = float(np.linalg.norm(xy - [10.0, 0.0], axis=1).min())
     assert d <= corner <= math.hypot(d, 0.1) + 1e-6
     end = float(np.linalg.norm(xy - [10.0, 10.0], axis=1).min())
-    assert end <= 1.0
+    assert end <= r
     assert m["mean_waypoints_min_distance_m"] == pytest.approx((0.0 + corner + end) / 3)
     # Tracking rule completion: the tracker at the end has passed all waypoints.
     t = WaypointTracker(p.waypoints)

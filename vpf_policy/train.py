@@ -88,6 +88,8 @@ def train_from_cfg(cfg, out_dir: Path, progress: bool = True) -> dict:
     from vpf_policy.processor_vpf import make_vpf_pre_post_processors
 
     t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     tc = cfg.train
     if int(tc.epochs) < 1 or int(tc.batch_size) < 1 or not float(tc.lr) > 0:
         raise ValueError(f"train.epochs, train.batch_size must be >= 1 and train.lr > 0 "
