@@ -2,7 +2,8 @@
 # Every benchmark, in order: short speed benchmarks first, then the resumable reproduction,
 # most informative jobs first.   bash bench/run_all.sh [EPOCHS]
 # Results land in bench/results/ (summary in BENCHMARKS.md). Jobs whose results exist are
-# skipped, so re-running completes an interrupted sitting.
+# skipped, so re-running completes an interrupted sitting. Run it alone on the machine: two
+# torch processes on two cores oversubscribe the threads and slow each other down many times.
 set -uo pipefail
 cd "$(dirname "$0")"
 PY=${PY:-../.venv/bin/python}
@@ -13,12 +14,14 @@ R="$PY reproduce.py"
 [ -f results/record.json ] || $PY bench_record.py
 [ -f results/train_cache_efficientnet_lite0_blocks_cpu.json ] || \
   $PY bench_train.py --epochs 2 --n-augmented 2 --backbone efficientnet_lite0_blocks
+# bf16 accuracy: $PY bench_bf16.py (run separately)
 $R table1
 $R table2 --configs default --paths path1 --epochs "$EPOCHS"
 $R fig4 --configs default --epochs "$EPOCHS"
-$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -png --extra dataset.video=false
 $R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -jitter0.3 --extra jitter.heading=0.3
+$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -png --extra dataset.video=false
+$R table2 --configs default --paths path2 --epochs "$EPOCHS"
 $R table2 --configs vgg16_random --paths path1 --epochs "$EPOCHS"
-$R table2 --configs default --paths path2,path3,path4 --epochs "$EPOCHS"
+$R table2 --configs default --paths path3,path4 --epochs "$EPOCHS"
 $R robustness --configs default --seeds 3 --epochs "$EPOCHS"
 $R report
