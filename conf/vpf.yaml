@@ -12,6 +12,9 @@ seed: 0                     # every random draw (jitter, init, shuffling) derive
 flight:
   step: 0.2                 # metres per step along the heading (paper: 0.2)
   capture_radius: 0.5       # metres: a waypoint this close counts as reached (see vpf_data/flight.py)
+  expert_max_turn: null     # rad per step the recording expert may turn; null = instant turns (paper).
+                            # A limit makes the expert round its corners over several steps, so
+                            # the data holds mid-turn poses with large labels (see BENCHMARKS.md)
 
 jitter:                     # path augmentation (paper Sec. 3.3)
   position: 1.0             # metres: U[-p, p] added to x and to y of every recorded pose

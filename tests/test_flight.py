@@ -271,3 +271,25 @@ def test_labels_of_sixteen_jittered_copies(walks, name):
         labels.append(a.labels)
     labels = np.concatenate(labels)
     assert (np.abs(labels) > 1.5).mean() < 0.005
+
+
+def test_turn_limited_expert_rounds_its_corners():
+    from vpf_data.flight import FlightConfig, expert_walk
+    from vpf_data.geometry import wrap_to_pi
+    from vpf_data.paths import get_path
+
+    walk = expert_walk(get_path("path1"), FlightConfig(max_turn=0.15))
+    turns = np.abs(wrap_to_pi(np.diff(walk.states[:, 3].astype(np.float64))))
+    assert walk.end_reason == "completed"
+    assert turns.max() <= 0.15 + 1e-5
+    assert (turns > 0.14).sum() >= 5  # the 0.8-1 rad corners take several limited steps each
+
+
+def test_expert_max_turn_is_validated(tmp_path):
+    from conftest import make_cfg
+    from vpf_data.record import record_from_cfg
+
+    cfg = make_cfg("camera=tiny", "flight.expert_max_turn=0", f"dataset.root={tmp_path / 'ds'}")
+    with pytest.raises(ValueError, match="flight.expert_max_turn must be > 0"):
+        record_from_cfg(cfg, progress=False)
+    assert not (tmp_path / "ds").exists()

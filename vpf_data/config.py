@@ -75,6 +75,8 @@ def camera_from_cfg(cfg) -> CameraSpec:
 
 
 def flight_from_cfg(cfg, max_turn=None) -> FlightConfig:
+    """The flight model's settings. `max_turn` is the per-step turn limit of whoever flies
+    (evaluation passes eval.max_turn); recording passes flight.expert_max_turn."""
     f = cfg.flight
     if not float(f.step) > 0:
         raise ConfigError(f"flight.step must be > 0, got {f.step}")

@@ -24,6 +24,13 @@ def dataset_location(cfg) -> tuple[str, FilePath]:
     return repo_id, root
 
 
+def expert_max_turn(cfg) -> float | None:
+    m = cfg.flight.get("expert_max_turn")
+    if m is not None and not float(m) > 0:
+        raise ValueError(f"flight.expert_max_turn must be > 0 rad (or null), got {m}")
+    return None if m is None else float(m)
+
+
 def record_from_cfg(cfg, progress: bool = True) -> dict:
     from vpf_data.dataset import record
 
@@ -35,7 +42,7 @@ def record_from_cfg(cfg, progress: bool = True) -> dict:
         path, int(cfg.scene.seed), camera_from_cfg(cfg), repo_id, root, seed=int(cfg.seed),
         n_augmented=int(d.n_augmented), n_test=int(d.n_test), fps=int(d.fps), video=bool(d.video),
         vcodec=str(d.vcodec), workers=int(d.workers), overwrite=bool(d.overwrite),
-        jitter=jitter_from_cfg(cfg), flight=flight_from_cfg(cfg),
+        jitter=jitter_from_cfg(cfg), flight=flight_from_cfg(cfg, max_turn=expert_max_turn(cfg)),
         provenance={"config": ident, "config_hash": config_hash(ident)}, progress=progress,
     )
 
