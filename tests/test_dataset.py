@@ -240,6 +240,21 @@ def test_merge_datasets(tmp_path, tiny_dataset, short_dataset):
     assert open_dataset(short_dataset.repo_id, short_dataset.root).num_episodes == 2
 
 
+def test_split_dataset_by_our_splits(tmp_path, tiny_dataset):
+    from lerobot.datasets.dataset_tools import split_dataset
+
+    from vpf_data.dataset import split_episodes
+
+    ds = open_dataset(tiny_dataset.repo_id, tiny_dataset.root)
+    parts = split_dataset(ds, {s: split_episodes(ds.meta.info, s) for s in ("train", "test")}, output_dir=tmp_path)
+    assert parts["train"].num_episodes == 2 and parts["test"].num_episodes == 1
+    test = open_dataset(parts["test"].repo_id, parts["test"].root)
+    torch.testing.assert_close(test[0][ACTION_KEY], ds[len(ds) - len(test)][ACTION_KEY])
+    # split_dataset re-encodes the video (lossy): the same frame, up to codec noise.
+    diff = (test[0][IMAGE_KEY] - ds[len(ds) - len(test)][IMAGE_KEY]).abs()
+    assert float(diff.mean()) < 0.01
+
+
 def test_lerobot_edit_dataset_info(tiny_dataset):
     exe = BIN / "lerobot-edit-dataset"
     assert exe.is_file()
