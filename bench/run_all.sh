@@ -14,13 +14,15 @@ R="$PY reproduce.py"
 [ -f results/record.json ] || $PY bench_record.py
 [ -f results/train_cache_efficientnet_lite0_blocks_cpu.json ] || \
   $PY bench_train.py --epochs 2 --n-augmented 2 --backbone efficientnet_lite0_blocks
-# bf16 accuracy: $PY bench_bf16.py (run separately)
+[ -f results/bf16_accuracy_efficientnet_lite0_blocks.json ] || $PY bench_bf16.py
 $R table1
-$R table2 --configs default --paths path1 --epochs "$EPOCHS"
+$R table2 --configs default --paths path1,path2 --epochs "$EPOCHS"
 $R fig4 --configs default --epochs "$EPOCHS"
-$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -jitter0.3 --extra jitter.heading=0.3
-$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag -png --extra dataset.video=false
-$R table2 --configs default --paths path2 --epochs "$EPOCHS"
+# Attempts at the closed-loop failure on path1 (see BENCHMARKS.md)
+$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag=-jitter0.3 --extra jitter.heading=0.3
+$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag=-smoothexpert --extra flight.expert_max_turn=0.15
+# Video against lossless PNG frames
+$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag=-png --extra dataset.video=false
 $R table2 --configs vgg16_random --paths path1 --epochs "$EPOCHS"
 $R table2 --configs default --paths path3,path4 --epochs "$EPOCHS"
 $R robustness --configs default --seeds 3 --epochs "$EPOCHS"
