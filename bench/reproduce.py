@@ -117,7 +117,7 @@ def cmd_robustness(args):
         for path in args.paths.split(","):
             ov = base_overrides(args, path, config) + [f"eval.seeds=[{','.join(str(s) for s in range(args.seeds))}]",
                                                       "eval.start_jitter=[1.0,0.2]", "eval.rerun.save=false"]
-            job(f"robust_{config}_{path}_{args.camera}", ov, fn)
+            job(f"robust_{config}{args.tag}_{path}_{args.camera}", ov, fn)
 
 
 def cmd_report(args):
