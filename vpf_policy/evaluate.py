@@ -97,8 +97,7 @@ def evaluate_from_cfg(cfg, out_dir: Path, policy_path=None, progress: bool = Tru
                       budget_factor=float(e.budget_factor), lost_distance=float(e.lost_distance), logger=logger)
         if logger is not None:
             logger.close()
-        flown = np.vstack([res.states[:, :2]])
-        fig = save_path_map(path, out_dir / f"flight_{tag}.png", flown=[flown], labels=["flown"],
+        fig = save_path_map(path, out_dir / f"flight_{tag}.png", flown=[res.states[:, :2]], labels=["flown"],
                             title=f"{path.name} ({path.scene}): MWMD {res.metrics['mean_waypoints_min_distance_m']:.2f} m, "
                                   f"MCTD {res.metrics['mean_cross_track_m']:.2f} m, {res.end_reason}",
                             scene_seed=int(cfg.scene.seed))

@@ -24,6 +24,7 @@ from vpf_data.app import vpf_app
 from vpf_data.dataset import DatasetError, is_dataset, open_dataset, read_vpf_meta, split_episodes
 from vpf_policy.checkpoint import CheckpointError, save_policy
 from vpf_policy.configuration_vpf import IMAGE_KEY, VPFConfig
+from vpf_policy.features import cached_features
 
 
 def pick_device(choice: str) -> str:
@@ -115,7 +116,7 @@ def train_from_cfg(cfg, out_dir: Path, progress: bool = True) -> dict:
     cache_info = None
     if use_cache:
         cache_dir = Path(tc.cache_dir).expanduser() if tc.cache_dir else None
-        fs, cache_info = cached_features_for(policy, pre, ds, cache_dir, int(tc.num_workers), progress)
+        fs, cache_info = cached_features(policy, pre, ds, cache_dir, progress=progress)
         train_fs, test_fs = fs.select(train_eps), fs.select(test_eps)
         # One global scale so the head sees unit-variance inputs (helps Adam at lr 1e-4).
         std = float(train_fs.features[:4096].float().std())
@@ -126,10 +127,8 @@ def train_from_cfg(cfg, out_dir: Path, progress: bool = True) -> dict:
     else:
         from torch.utils.data import DataLoader
 
-        from vpf_data.dataset import open_dataset as _open
-
-        train_ds = _open(ds.repo_id, ds.root, episodes=train_eps)
-        test_ds = _open(ds.repo_id, ds.root, episodes=test_eps)
+        train_ds = open_dataset(ds.repo_id, ds.root, episodes=train_eps)
+        test_ds = open_dataset(ds.repo_id, ds.root, episodes=test_eps)
     params = policy.get_optim_params()
     # Fused Adam: one kernel for the whole update, several times faster than the per-tensor loop
     # on a 10^7-parameter head.
@@ -212,12 +211,6 @@ def train_from_cfg(cfg, out_dir: Path, progress: bool = True) -> dict:
         "checkpoint": str(ckpt_dir / "pretrained_model"),
         "metrics_csv": str(out_dir / "metrics.csv"),
     }
-
-
-def cached_features_for(policy, pre, ds, cache_dir, num_workers, progress):
-    from vpf_policy.features import cached_features
-
-    return cached_features(policy, pre, ds, cache_dir, num_workers=num_workers, progress=progress)
 
 
 @torch.no_grad()
