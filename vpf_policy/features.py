@@ -73,12 +73,11 @@ def cache_key(dataset_root: Path, config, dtype: torch.dtype) -> dict:
 
 
 @torch.no_grad()
-def compute_features(policy, preprocessor, dataset, batch_size: int = 64, num_workers: int = 0,
-                     progress: bool = True) -> FeatureSet:
+def compute_features(policy, preprocessor, dataset, batch_size: int = 64, progress: bool = True) -> FeatureSet:
     """Run the frozen backbone over every frame of a LeRobot dataset, episode by episode, in order.
 
     Frames are decoded one episode at a time in a sequential pass (vpf_data.dataset.episode_frames);
-    labels come straight from the dataset's table. `num_workers` is unused (kept for the API).
+    labels come straight from the dataset's table.
     """
     import numpy as np
     from tqdm import tqdm
@@ -117,7 +116,7 @@ def _storage_dtype(policy) -> torch.dtype:
 
 
 def cached_features(policy, preprocessor, dataset, cache_dir: Path | None = None, batch_size: int = 64,
-                    num_workers: int = 0, progress: bool = True) -> tuple[FeatureSet, dict]:
+                    progress: bool = True) -> tuple[FeatureSet, dict]:
     """Features of every frame, from the cache when present; returns (features, info)."""
     from safetensors.torch import load_file, save_file
 
@@ -132,7 +131,7 @@ def cached_features(policy, preprocessor, dataset, cache_dir: Path | None = None
         fs = FeatureSet(t["features"], t["labels"], t["episode_index"])
         return fs, {"cache": "hit", "cache_dir": str(folder), "key": key, "seconds": time.perf_counter() - t0}
     t0 = time.perf_counter()
-    fs = compute_features(policy, preprocessor, dataset, batch_size, num_workers, progress)
+    fs = compute_features(policy, preprocessor, dataset, batch_size, progress)
     seconds = time.perf_counter() - t0
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / f".features.{os.getpid()}.tmp"
