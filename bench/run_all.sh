@@ -16,14 +16,15 @@ R="$PY reproduce.py"
   $PY bench_train.py --epochs 2 --n-augmented 2 --backbone efficientnet_lite0_blocks
 [ -f results/bf16_accuracy_efficientnet_lite0_blocks.json ] || $PY bench_bf16.py
 $R table1
+# The paper's recipe (augment=paper, the default), then Figure 4 on path1
 $R table2 --configs default --paths path1,path2 --epochs "$EPOCHS"
 $R fig4 --configs default --epochs "$EPOCHS"
-# Attempts at the closed-loop failure on path1 (see BENCHMARKS.md)
-$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag=-jitter0.3 --extra jitter.heading=0.3
-$R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag=-smoothexpert --extra flight.expert_max_turn=0.15
+# Our recipe: heading jitter widened to ±0.3 rad (conf/augment/wide.yaml), all four paths
+W=(--tag=-wide --extra augment=wide)
+$R table2 --configs default --epochs "$EPOCHS" "${W[@]}"
+$R robustness --configs default --seeds 3 --epochs "$EPOCHS" "${W[@]}"
+# The paper's backbone (VGG-16, random init: no ImageNet weights offline) on the same data
+$R table2 --configs vgg16_random --epochs "$EPOCHS" "${W[@]}"
 # Video against lossless PNG frames
 $R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag=-png --extra dataset.video=false
-$R table2 --configs vgg16_random --paths path1 --epochs "$EPOCHS"
-$R table2 --configs default --paths path3,path4 --epochs "$EPOCHS"
-$R robustness --configs default --seeds 3 --epochs "$EPOCHS"
 $R report

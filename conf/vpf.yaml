@@ -5,6 +5,7 @@ defaults:
   - scene: auto
   - camera: cpu
   - policy: default
+  - augment: paper          # path jitter: paper (±1 m, ±0.1 rad) | wide (±1 m, ±0.3 rad; our best)
   - _self_
 
 seed: 0                     # every random draw (jitter, init, shuffling) derives from this
@@ -16,9 +17,8 @@ flight:
                             # A limit makes the expert round its corners over several steps, so
                             # the data holds mid-turn poses with large labels (see BENCHMARKS.md)
 
-jitter:                     # path augmentation (paper Sec. 3.3)
-  position: 1.0             # metres: U[-p, p] added to x and to y of every recorded pose
-  heading: 0.1              # rad: U[-h, h] added to every recorded heading
+# jitter: {position, heading} comes from the augment group (conf/augment/); jitter.heading=0.2
+# still overrides one field.
 
 dataset:
   repo_id: null             # null = vpf/<path>-<scene>-<camera>-<config hash>

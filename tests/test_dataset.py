@@ -14,7 +14,7 @@ import torch
 
 from conftest import BIN, short_cfg, tree_snapshot
 from vpf_data import __version__
-from vpf_data.config import config_hash, dataset_identity
+from vpf_data.config import config_hash, dataset_identity, jitter_from_cfg
 from vpf_data.dataset import (ACTION_KEY, IMAGE_KEY, NEXT_WAYPOINT_KEY, STATE_KEY, VPF_META_FILE, DatasetError,
                               dataset_info, episode_plans, open_dataset, read_vpf_meta, split_episodes)
 from vpf_data.flight import JitterConfig, augmented_copy, expert_walk, true_yaw
@@ -106,6 +106,19 @@ def test_vpf_meta_provenance(tiny_dataset):
     assert config_hash(dataset_identity(other)) == meta["config_hash"]
     changed = make_cfg("path=path1", "camera=tiny", "dataset.n_augmented=2", "dataset.n_test=1", "seed=1")
     assert config_hash(dataset_identity(changed)) != meta["config_hash"]
+
+
+@pytest.mark.parametrize("preset, heading", [("paper", 0.1), ("wide", 0.3)])
+def test_augment_presets(preset, heading):
+    from conftest import make_cfg
+
+    cfg = make_cfg(f"augment={preset}")
+    assert jitter_from_cfg(cfg) == JitterConfig(1.0, heading)
+    # A preset is only a name for field values: the same values give the same dataset identity.
+    same = make_cfg(f"jitter.heading={heading}")
+    assert config_hash(dataset_identity(cfg)) == config_hash(dataset_identity(same))
+    # A field override still wins over the preset.
+    assert make_cfg(f"augment={preset}", "jitter.heading=0.25").jitter.heading == 0.25
 
 
 def test_dataset_info(tiny_dataset):
