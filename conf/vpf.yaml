@@ -5,8 +5,10 @@ defaults:
   - scene: auto
   - camera: cpu
   - policy: default
-  - augment: paper          # path jitter: paper (±1 m, ±0.1 rad) | wide (±1 m, ±0.3 rad; our best)
   - _self_
+  # After _self_, so that a preset may also set flight.expert_max_turn (declared below).
+  - augment: paper          # training-data recipe: paper (±1 m, ±0.1 rad jitter) | wide (±0.3 rad)
+                            # | wide_smooth (±0.3 rad, and an expert that rounds corners; our best)
 
 seed: 0                     # every random draw (jitter, init, shuffling) derives from this
 

@@ -108,17 +108,22 @@ def test_vpf_meta_provenance(tiny_dataset):
     assert config_hash(dataset_identity(changed)) != meta["config_hash"]
 
 
-@pytest.mark.parametrize("preset, heading", [("paper", 0.1), ("wide", 0.3)])
-def test_augment_presets(preset, heading):
+@pytest.mark.parametrize("preset, heading, expert_max_turn", [("paper", 0.1, None), ("wide", 0.3, None),
+                                                              ("wide_smooth", 0.3, 0.15)])
+def test_augment_presets(preset, heading, expert_max_turn):
     from conftest import make_cfg
+
+    from vpf_data.record import expert_max_turn as recording_max_turn
 
     cfg = make_cfg(f"augment={preset}")
     assert jitter_from_cfg(cfg) == JitterConfig(1.0, heading)
+    assert recording_max_turn(cfg) == expert_max_turn
     # A preset is only a name for field values: the same values give the same dataset identity.
-    same = make_cfg(f"jitter.heading={heading}")
+    same = make_cfg(f"jitter.heading={heading}", f"flight.expert_max_turn={expert_max_turn or 'null'}")
     assert config_hash(dataset_identity(cfg)) == config_hash(dataset_identity(same))
     # A field override still wins over the preset.
     assert make_cfg(f"augment={preset}", "jitter.heading=0.25").jitter.heading == 0.25
+    assert make_cfg(f"augment={preset}", "flight.expert_max_turn=0.5").flight.expert_max_turn == 0.5
 
 
 def test_dataset_info(tiny_dataset):
