@@ -100,7 +100,7 @@ def cmd_fig4(args):
         for n in (1, 4, 8, 16):
             if args.copies is not None and n > args.copies:
                 continue
-            job(f"fig4_{config}_n{n}_{args.camera}",
+            job(f"fig4_{config}{args.tag}_n{n}_{args.camera}",
                 base_overrides(args, "path1", config) + [f"train.train_episodes={n}"], _run,
                 config=config + args.tag, path="path1", camera=args.camera, copies=n)
 
@@ -178,6 +178,17 @@ def cmd_report(args):
                 "average MCTD <= 0.5 m": sum(mctd) / 4 <= 0.5,
                 "MCTD <= 1.0 m on each path": max(mctd) <= 1.0,
             }
+    lines += ["", "## Speed (per table2 job: record, feature extraction, head training, closed loop, whole job)", "",
+              "| config | path | frames | record (s) | record (frames/s) | features (s) | features (img/s) | "
+              "epoch (s, cached) | control rate (Hz) | run (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in table2:
+        rec, tr, ro = r["record"], r["train"], r["rollout"]
+        fc = tr.get("feature_cache") or {}
+        feat = (f"{fc['seconds']:.0f} | {fc['images_per_second']:.0f}" if fc.get("cache") == "miss"
+                else f"({fc.get('cache', 'n/a')}) | ")
+        recs = ("(reused) | " if rec.get("skipped") else f"{rec['wall_time_s']:.0f} | {rec['frames_per_second']:.0f}")
+        lines.append(f"| {r['config']} | {r['path']} | {rec.get('frames') or tr['dataset']['train_frames'] + tr['dataset']['test_frames']} | "
+                     f"{recs} | {feat} | {tr['mean_epoch_seconds']:.2f} | {ro['control_rate_hz']:.1f} | {r['wall_time_s']:.0f} |")
     lines += ["", "## Figure 4 (path1, n augmented copies)", "",
               "| config | n | test MSE (rad²) | paper | MWMD (m) | MCTD (m) | completion | end |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
