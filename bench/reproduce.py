@@ -2,9 +2,13 @@
 
     .venv/bin/python bench/reproduce.py table1
     .venv/bin/python bench/reproduce.py table2 --configs default,vgg16_random --paths path1,path2,path3,path4
+    .venv/bin/python bench/reproduce.py table2 --configs default --tag=-wide-smooth --extra augment=wide_smooth
     .venv/bin/python bench/reproduce.py fig4 --configs default,vgg16_random
     .venv/bin/python bench/reproduce.py robustness --configs default --seeds 5
-    .venv/bin/python bench/reproduce.py report          # bench/results/reproduce/tables.md
+    .venv/bin/python bench/reproduce.py report          # bench/results/reproduce/tables.md, targets.json
+
+`bash bench/run_all.sh` runs what BENCHMARKS.md reports, in order. `--extra` takes Hydra overrides
+(here the training-data recipe, conf/augment/) and `--tag` names the variant in the job name.
 
 Every job calls the same functions as `vpf-run` / `vpf-eval` (record -> train -> eval) and writes
 bench/results/reproduce/<job>.json, keyed by the hash of its resolved config; a job whose result

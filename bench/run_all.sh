@@ -19,12 +19,17 @@ $R table1
 # The paper's recipe (augment=paper, the default), then Figure 4 on path1
 $R table2 --configs default --paths path1,path2 --epochs "$EPOCHS"
 $R fig4 --configs default --epochs "$EPOCHS"
-# Our recipe: heading jitter widened to ±0.3 rad (conf/augment/wide.yaml), all four paths
-W=(--tag=-wide --extra augment=wide)
-$R table2 --configs default --epochs "$EPOCHS" "${W[@]}"
-$R robustness --configs default --seeds 3 --epochs "$EPOCHS" "${W[@]}"
+# Our recipes (conf/augment/): wide = heading jitter ±0.3 rad; wide_smooth = that, plus an
+# expert that rounds its corners (the best). All four paths, then perturbed starts.
+for recipe in wide wide_smooth; do
+  A=(--epochs "$EPOCHS" "--tag=-${recipe//_/-}" --extra "augment=$recipe")
+  $R table2 --configs default "${A[@]}"
+  $R robustness --configs default --seeds 3 "${A[@]}"
+done
+S=(--epochs "$EPOCHS" --tag=-wide-smooth --extra augment=wide_smooth)
+$R fig4 --configs default "${S[@]}"
 # The paper's backbone (VGG-16, random init: no ImageNet weights offline) on the same data
-$R table2 --configs vgg16_random --epochs "$EPOCHS" "${W[@]}"
-# Video against lossless PNG frames
+$R table2 --configs vgg16_random "${S[@]}"
+# Video against lossless PNG frames (paper recipe)
 $R table2 --configs default --paths path1 --epochs "$EPOCHS" --tag=-png --extra dataset.video=false
 $R report
