@@ -165,9 +165,8 @@ def cmd_report(args):
             mw = sum(r["rollout"]["mean_waypoints_min_distance_m"] for r in group) / len(group)
             mc = sum(r["rollout"]["mean_cross_track_m"] for r in group) / len(group)
             names = [r["path"] for r in group]
-            pm = [PAPER[n] for n in names if n in PAPER]
-            paper_mw = f"{sum(p['mwmd'] for p in pm) / len(pm):.2f}" if len(pm) == len(names) else ""
-            paper_mc = f"{sum(p['mctd'] for p in pm) / len(pm):.2f}" if len(pm) == len(names) else ""
+            paper_mw, paper_mc = (f"{sum(PAPER[n][k] for n in names) / len(names):.2f}" if set(names) <= set(PAPER)
+                                  else "" for k in ("mwmd", "mctd"))
             done = sum(r["rollout"]["end_reason"] == "completed" for r in group)
             lines.append(f"| **{config} ({camera}): average over {', '.join(names)}** | | **{mw:.2f}** | {paper_mw} | "
                          f"**{mc:.2f}** | {paper_mc} | {done}/{len(group)} completed | | | | |")
@@ -179,7 +178,7 @@ def cmd_report(args):
                 "both metrics below the paper's on every path": all(
                     by[p]["mean_waypoints_min_distance_m"] < PAPER[p]["mwmd"] and by[p]["mean_cross_track_m"] < PAPER[p]["mctd"]
                     for p in PATHS),
-                "average MCTD <= 0.5 m": sum(mctd) / 4 <= 0.5,
+                "average MCTD <= 0.5 m": sum(mctd) / len(mctd) <= 0.5,
                 "MCTD <= 1.0 m on each path": max(mctd) <= 1.0,
             }
     lines += ["", "## Speed (per table2 job: record, feature extraction, head training, closed loop, whole job)", "",
